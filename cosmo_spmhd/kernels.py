@@ -16,6 +16,12 @@ from dataclasses import dataclass
 
 import numba as nb
 
+# LLVM flags of the pair loops: fused multiply-adds and reciprocals instead of divisions
+# (8-10 % of the induction pass, results within 1e-13; nothing measurable in the density
+# pass or the neighbour search, which keep the defaults). Not the full fastmath set:
+# that assumes no NaN or inf and would remove the finiteness checks the loops rely on.
+PAIR_LOOP_FASTMATH = {"contract", "arcp"}
+
 CUBIC = 0
 QUINTIC = 1
 WENDLAND_C2 = 2

@@ -34,7 +34,7 @@ from __future__ import annotations
 import numba as nb
 import numpy as np
 
-from ..kernels import kernel_terms
+from ..kernels import kernel_terms, PAIR_LOOP_FASTMATH
 from ..neighbours import min_image
 from .forces import stress_pair
 
@@ -64,7 +64,7 @@ def _inverse_sym3(c00, c01, c02, c11, c12, c22):
     return fro * fro_i < 1e6, i00, i01, i02, i11, i12, i22
 
 
-@nb.njit(parallel=True, cache=True)
+@nb.njit(parallel=True, cache=True, fastmath=PAIR_LOOP_FASTMATH)
 def induction_pass(kid, gamma, pos, vel, mass, h, rho, omega, B, psi, c_h, psi_hat, box,
                    offsets, nbr, eta, alpha_B, sigma_h, sigma_divv, sigma_p, corrected,
                    dBr_dt, dpsi_hat_dt, divB, curlB, divv, grad1, v_sig,
