@@ -114,11 +114,19 @@ class TubeState:
 
 def write_tube_ics(path, n_left: int, left: TubeState, right: TubeState, gamma: float, *,
                    particle_load: str = "glass", cross_cells: int = 6, kernel: str = "cubic_spline",
-                   eta: float = 1.2348, seed: int = 1, calibrate_mass: bool = True) -> TubeLoad:
+                   eta: float = 1.2348, seed: int = 1, calibrate_mass: bool = True,
+                   field_width: float = 0.0) -> TubeLoad:
     """IC file of a two-state tube. u is set from the state pressure and each particle's
     SPH density, so that P is exactly piecewise constant at t = 0: with u from the state
     density instead, the particles next to the interface start with a pressure error of
     up to a factor 2 (their SPH density mixes both states).
+
+    ``field_width`` w > 0 replaces the jump of B at both interfaces by the profile
+    B_left + (B_right - B_left) (1 + tanh(d / w)) / 2, d the signed distance from the
+    nearer interface (positive in the right state); density and pressure keep their
+    jumps. Why: a field reversal one particle wide is a current sheet that the
+    artificial resistivity dissipates in the first steps, and the heat goes mostly into
+    the entropy of the lighter gas (runs/mhd_tests/README.md, Brio-Wu).
 
     With ``calibrate_mass`` each state's particle mass is scaled so that the mean SPH
     density of its particles away from the interfaces equals the state density: the
@@ -151,6 +159,15 @@ def write_tube_ics(path, n_left: int, left: TubeState, right: TubeState, gamma: 
     P = np.where(t.left, left.P, right.P)
     u = P / ((gamma - 1.0) * rho)
     vel = np.where(side, np.asarray(left.v, float), np.asarray(right.v, float))
-    B = np.where(side, np.asarray(left.B, float), np.asarray(right.B, float))
+    if field_width < 0.0:
+        raise ValueError(f"field_width = {field_width}: must be >= 0 (0 for a jump)")
+    if field_width > 0.0:
+        x = t.pos[:, 0]
+        half = 0.5 * t.box[0]
+        d = np.where(x >= half, np.minimum(x - half, t.box[0] - x), -np.minimum(half - x, x))
+        frac = 0.5 * (1.0 + np.tanh(d / field_width))[:, None]
+        B = np.asarray(left.B, float) + (np.asarray(right.B, float) - np.asarray(left.B, float)) * frac
+    else:
+        B = np.where(side, np.asarray(left.B, float), np.asarray(right.B, float))
     write_initial_conditions(path, t.box, t.pos, vel, mass, u, B=B, h=h, eta=eta)
     return t

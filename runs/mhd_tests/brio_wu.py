@@ -2,6 +2,7 @@
 oscillations against a high-resolution 1-D finite-volume reference; mean div B error.
 
     python runs/mhd_tests/brio_wu.py [--n 60 120 240] [--set S:k=v ...] [--reuse]
+                                     [--field-width F]
 
 States of cosmo_spmhd/analysis/brio_wu.py (gamma = 2, mu0 = 1, B_x = 0.75) in the thin
 periodic tube of ics/shock_tube.py (interface at x = 1, its mirror at x = 0, which sends
@@ -10,6 +11,13 @@ profile is the mean over x-bins one right-state spacing wide. A wave's error is 
 offset from the reference position in units of the mean smoothing length of the
 particles at the reference position. Writes results/brio_wu.md and results/brio_wu.png;
 run data go to output/brio_wu/.
+
+The B_y reversal starts as a tanh profile of width F left-state smoothing lengths
+(``--field-width``, default 1; 0 for the sharp jump, reported as brio_wu_field_width0.md):
+a reversal one particle wide is a current sheet whose dissipation in the first steps
+heats the light gas right of the interface, 45 % above the entropy the slow shock gives
+it, and that hot gas pushes the slow shock ahead (README, "Measured"). Density and
+pressure start with their jumps; the reference is the sharp Riemann problem.
 """
 from __future__ import annotations
 
@@ -49,8 +57,12 @@ def reference(n_cells: int):
     return _REFERENCE[n_cells]
 
 
+FIELD_WIDTH = 1.0
+
+
 def run_brio_wu(n: int, out: Path, *, load: str = "glass", overrides=(), log=print,
-                reference_cells: int = 8000, reuse: bool = False) -> dict:
+                reference_cells: int = 8000, reuse: bool = False,
+                field_width: float = FIELD_WIDTH) -> dict:
     """One run at resolution n, measured from its final snapshot and statistics. With
     ``reuse`` an existing run directory that reached the end time is measured again
     without re-running (the IC file and the snapshot are those of the same n, load and
@@ -60,7 +72,8 @@ def run_brio_wu(n: int, out: Path, *, load: str = "glass", overrides=(), log=pri
     if scene["EoS"].adiabatic_index != bw.GAMMA or scene["PhysicalConstants"].vacuum_permeability != 1.0:
         raise ValueError("the Brio-Wu reference is for EoS:adiabatic_index = 2 and "
                          "PhysicalConstants:vacuum_permeability = 1")
-    tag = "_".join([load, str(n)] + ["".join(c if c.isalnum() else "-" for c in o) for o in overrides])
+    tag = "_".join([load, str(n)] + ([] if field_width == 0.0 else [f"fw{field_width:g}"])
+                   + ["".join(c if c.isalnum() else "-" for c in o) for o in overrides])
     run_dir = out / f"run_{tag}"
     t_end = scene["TimeIntegration"].time_end
     snaps = sorted(run_dir.glob("snapshot_*.hdf5"))
@@ -68,8 +81,10 @@ def run_brio_wu(n: int, out: Path, *, load: str = "glass", overrides=(), log=pri
     if not (reuse and done):
         ics = out / f"brio_wu_ics_{tag}.hdf5"
         sph = scene["SPH"]
+        # The left state has n spacings per unit length, so its smoothing length is eta / n.
         write_tube_ics(ics, n, LEFT, RIGHT, bw.GAMMA, particle_load=load,
-                       cross_cells=tube_cross_cells(scene), kernel=sph.kernel, eta=sph.resolution_eta)
+                       cross_cells=tube_cross_cells(scene), kernel=sph.kernel, eta=sph.resolution_eta,
+                       field_width=field_width * sph.resolution_eta / n)
         run_scene(SCENE, ics, run_dir, overrides, log)
         snaps = sorted(run_dir.glob("snapshot_*.hdf5"))
     return measure(read_snapshot(snaps[-1]), read_statistics(run_dir / scene["Statistics"].filename),
@@ -106,14 +121,18 @@ def measure(snap, stats, n: int, reference_cells: int) -> dict:
 
 
 def write_report(results: list[dict], path_md: Path, path_png: Path, load: str,
-                 overrides=()) -> None:
+                 overrides=(), field_width: float = FIELD_WIDTH) -> None:
     r0 = results[0]
     names = [w.name for w in bw.WAVES]
     lines = ["# Brio-Wu MHD shock tube (gamma = 2, B_x = 0.75) against a finite-volume reference", "",
-             f"Load: {load}; t = {r0['t']:.3g}; overrides: {list(overrides) or 'none'}. Reference: "
+             f"Load: {load}; t = {r0['t']:.3g}; overrides: {list(overrides) or 'none'}; initial B_y "
+             + (f"reversal a tanh of width {field_width:g} left-state smoothing lengths"
+                if field_width else "jump sharp") + ". Reference: "
              "MUSCL-HLL on 8000 cells (cosmo_spmhd/analysis/mhd_fv.py; converged to 1e-3 in the "
              "wave positions between 2000 and 16000 cells). Reproduce: "
-             "`python runs/mhd_tests/brio_wu.py`.", "",
+             "`python runs/mhd_tests/brio_wu.py" + ("" if field_width == FIELD_WIDTH else
+                                                   f" --field-width {field_width:g}")
+             + "".join(f" --set {o}" for o in overrides) + "`.", "",
              "Wave positions (offset from the interface; error in local smoothing lengths h):", "",
              "| n | particles | steps | wall [s] | " + " | ".join(names) + " | max err [h] |",
              "|---|---|---|---|" + "---|" * (len(names) + 1)]
@@ -164,7 +183,8 @@ def write_report(results: list[dict], path_md: Path, path_png: Path, load: str,
         ax.set_xlabel("x")
         ax.set_ylabel(key)
     axes[0, 0].legend(fontsize=8)
-    fig.suptitle(f"Brio-Wu, t = {best['t']:.2f}: SPH (x-binned means) and reference")
+    start = (f"B_y reversal a tanh {field_width:g} h wide" if field_width else "sharp start")
+    fig.suptitle(f"Brio-Wu, t = {best['t']:.2f}, {start}: SPH (x-binned means) and reference")
     fig.tight_layout()
     fig.savefig(path_png, dpi=110)
 
@@ -174,14 +194,25 @@ def main(argv=None) -> int:
     # --reuse: measure runs that already reached the end time instead of repeating them.
     reuse = "--reuse" in argv
     argv = [a for a in argv if a != "--reuse"]
+    field_width = FIELD_WIDTH
+    if "--field-width" in argv:
+        i = argv.index("--field-width")
+        field_width = float(argv[i + 1])
+        if field_width < 0.0:
+            raise SystemExit(f"--field-width {argv[i + 1]}: must be >= 0 (smoothing lengths)")
+        del argv[i:i + 2]
     results, res, load, overrides = run_study(
-        "brio_wu", [60, 120, 240], lambda *a, **k: run_brio_wu(*a, reuse=reuse, **k),
+        "brio_wu", [60, 120, 240],
+        lambda *a, **k: run_brio_wu(*a, reuse=reuse, field_width=field_width, **k),
         lambda r: (f"max wave error {max(r['err_h'].values()):.2f} h, oscillation "
                    f"{max(o['ripple'] for o in r['oscillation'].values()):.3f}, R0 {r['R0_mean_final']:.3g}, "
                    f"dE/E {r['dE_rel']:.2e}, wall {r['wall']:.0f} s"), argv=argv)
     tag = "" if not overrides else "_" + "_".join(o.split("=")[0].split(":")[-1] + o.split("=")[1]
                                                   for o in overrides)
-    write_report(results, res / f"brio_wu{tag}.md", res / f"brio_wu{tag}.png", load, overrides)
+    if field_width != FIELD_WIDTH:
+        tag += f"_field_width{field_width:g}"
+    write_report(results, res / f"brio_wu{tag}.md", res / f"brio_wu{tag}.png", load, overrides,
+                 field_width)
     print(f"wrote {res / f'brio_wu{tag}.md'}")
     return 0
 

@@ -2,11 +2,15 @@
 against its known answer:
 
 - Brio-Wu (gamma = 2, B_x = 0.75) against the finite-volume reference
-  (cosmo_spmhd/analysis/brio_wu.py): the five waves within 2 smoothing lengths of their
-  reference positions at n = 48 (measured at most 0.73 h), the volume-averaged div B
-  error R0 small (measured <= 0.0046 over the run), energy drift bounded (measured
-  9.2e-3: the Borve monopole correction, which is not energy-conserving, and the
-  cleaning; runs/mhd_tests/results/brio_wu.md);
+  (cosmo_spmhd/analysis/brio_wu.py) at n = 48: the five waves within 2 smoothing lengths
+  of their reference positions, with the scene's start (the B_y reversal a tanh one
+  left-state smoothing length wide; measured at most 1.34 h, the right fast rarefaction)
+  and with the sharp start (measured at most 0.73 h); the smoothed start halves the
+  slow-shock error (measured 0.36 h against 0.73 h); the undisturbed left state (sharp
+  start: with the smoothed one the rarefaction's head starts two widths ahead and reaches
+  into the plateau window at this resolution); R0 small (measured <= 0.0047 over the
+  run), energy drift bounded (measured 9.6e-3: the Borve monopole correction, which is not
+  energy-conserving, and the cleaning; runs/mhd_tests/results/brio_wu.md);
 - Orszag-Tang at 24^2 to t = 0.5: the density map against the finite-volume map of the
   same set-up (measured correlation 0.79, mean difference 0.147 of the mean density),
   R0 below 0.1 with cleaning on (measured 0.058 at t = 0.5, at most 0.069), u > 0, energy
@@ -31,21 +35,34 @@ def brio_wu_run(tmp_path_factory):
     return run("brio_wu", 48, tmp_path_factory.mktemp("bw"), reference_cells=2000)
 
 
-def test_brio_wu_five_waves_within_two_smoothing_lengths(brio_wu_run):
-    r = brio_wu_run
-    assert set(r["err_h"]) == {"fast rarefaction (left)", "compound wave", "contact", "slow shock",
-                               "fast rarefaction (right)"}
+@pytest.fixture(scope="module")
+def brio_wu_sharp(tmp_path_factory):
+    return run("brio_wu", 48, tmp_path_factory.mktemp("bw0"), reference_cells=2000, field_width=0.0)
+
+
+WAVES = {"fast rarefaction (left)", "compound wave", "contact", "slow shock", "fast rarefaction (right)"}
+
+
+@pytest.mark.parametrize("start", ["brio_wu_run", "brio_wu_sharp"])
+def test_brio_wu_five_waves_within_two_smoothing_lengths(start, request):
+    r = request.getfixturevalue(start)
+    assert set(r["err_h"]) == WAVES
     for wave, err in r["err_h"].items():
         assert err < 2.0, (wave, r["pos"][wave], r["ref_pos"][wave])
 
 
-def test_brio_wu_outer_plateaus_and_divergence(brio_wu_run):
-    r = brio_wu_run
-    # The fast rarefaction's plateau D (the widest) and the undisturbed left state.
-    assert r["plateaus"]["D"]["By"] == pytest.approx(-0.9022, abs=0.05)
-    assert r["plateaus"]["left"]["rho"] == pytest.approx(1.0, abs=2e-3)
-    assert r["R0_mean_max"] < 0.01
-    assert r["dE_rel"] < 0.015
+def test_brio_wu_smoothed_reversal_brings_the_slow_shock_closer(brio_wu_run, brio_wu_sharp):
+    # The start-up current sheet's resistive heat pushes the slow shock ahead (README).
+    assert brio_wu_run["err_h"]["slow shock"] < 0.7 * brio_wu_sharp["err_h"]["slow shock"]
+
+
+def test_brio_wu_outer_plateaus_and_divergence(brio_wu_run, brio_wu_sharp):
+    for r in (brio_wu_run, brio_wu_sharp):
+        # The fast rarefaction's plateau D (the widest).
+        assert r["plateaus"]["D"]["By"] == pytest.approx(-0.9022, abs=0.05)
+        assert r["R0_mean_max"] < 0.01
+        assert r["dE_rel"] < 0.015
+    assert brio_wu_sharp["plateaus"]["left"]["rho"] == pytest.approx(1.0, abs=2e-3)
 
 
 @pytest.fixture(scope="module")

@@ -267,3 +267,36 @@ def test_normalise_and_errors():
         make_magnetic_field("beltrami", pos, m, m, None, None, None, L, k=1.5, B_rms_target=1.0)
     assert set(KINDS) == {"beltrami", "random_potential", "random_potential_no_bulk",
                           "random_field", "none"}
+
+
+def test_tube_field_width_gives_a_tanh_reversal_at_both_interfaces(tmp_path):
+    """write_tube_ics(field_width=w): B_y follows (1 + tanh(d / w)) / 2 between the states,
+    d the signed distance from the nearer interface (x = L/2 and its mirror x = 0), with
+    B_x, density and pressure untouched; w = 0 keeps the jump."""
+    import h5py
+
+    from ics.shock_tube import TubeState, write_tube_ics
+
+    left = TubeState(rho=1.0, P=1.0, B=(0.75, 1.0, 0.0))
+    right = TubeState(rho=0.125, P=0.1, B=(0.75, -1.0, 0.0))
+    w = 0.02
+    fields = {}
+    for width in (0.0, w):
+        path = tmp_path / f"tube_{width}.hdf5"
+        write_tube_ics(path, 24, left, right, 2.0, particle_load="lattice", field_width=width)
+        with h5py.File(path, "r") as f:
+            fields[width] = (f["PartType0/Coordinates"][:, 0], f["PartType0/MagneticFluxDensities"][:],
+                             f["PartType0/InternalEnergies"][:])
+    x, B, u = fields[w]
+    x0, B0, u0 = fields[0.0]
+    assert np.array_equal(x, x0) and np.array_equal(u, u0)
+    assert np.all(B[:, 0] == 0.75) and np.all(B[:, 2] == 0.0)
+    assert set(np.unique(B0[:, 1])) == {-1.0, 1.0}
+    d = np.where(x >= 1.0, np.minimum(x - 1.0, 2.0 - x), -np.minimum(1.0 - x, x))
+    assert np.allclose(B[:, 1], 1.0 - (1.0 + np.tanh(d / w)), atol=1e-12)
+    # Far from both interfaces the states are unchanged.
+    far = np.abs(d) > 10 * w
+    assert np.array_equal(B[far, 1], B0[far, 1])
+    with pytest.raises(ValueError, match="field_width"):
+        write_tube_ics(tmp_path / "bad.hdf5", 24, left, right, 2.0, particle_load="lattice",
+                       field_width=-1.0)
