@@ -244,14 +244,76 @@ def write_report(sweep, rows) -> Path:
 
         ec = roberts_critical_eta()
         lines += ["", "## Critical eta (Roberts flow I)", ""]
+        crit = []
         for key, grp in _groups(rows, sweep.grid, {ETA}).items():
             if len(grp) >= 2:
                 e = critical_eta([r[ETA] for r in grp], [r["measured"] for r in grp])
                 lines.append(f"- {_label(key)}: eta_crit = {e:.4f} (Rm_crit = {1 / e:.3f}); "
                              f"exact {ec:.4f} ({100 * (e / ec - 1):+.1f} %)")
+                if e == e:
+                    crit.append((dict(key), grp[0]["particles"], 1.0 / e))
+        lines += critical_rm_convergence(crit, 1.0 / ec, out)
     (out / "report.md").write_text("\n".join(lines) + "\n")
     _plots(sweep, rows, out)
     return out / "report.md"
+
+
+def critical_rm_convergence(crit, rm_exact: float, out: Path) -> list[str]:
+    """Paper Fig. 4: Rm_crit against particle number, its relative deviation from the
+    exact value and from the highest resolution, and power-law slopes in N with their
+    standard errors (paper, DI: -0.762 +/- 0.023 from 16^3-64^3 against 128^3). ``crit``
+    holds (grid values other than eta, particles, Rm_crit); grouped by everything but
+    the resolution. Writes critical_rm.png; returns report lines."""
+    groups: dict[tuple, list] = {}
+    for key, n, rm in crit:
+        rest = tuple((k, v) for k, v in key.items() if k != N_SIDE)
+        groups.setdefault(rest, []).append((n, rm))
+    groups = {k: sorted(v) for k, v in groups.items() if len(v) >= 2 and len({n for n, _ in v}) == len(v)}
+    if not groups:
+        return []
+    lines = ["", "## Critical Rm against resolution (paper Fig. 4)", ""]
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, ax = plt.subplots(figsize=(6.2, 4.4))
+    for rest, pts in groups.items():
+        n = np.array([p[0] for p in pts], float)
+        rm = np.array([p[1] for p in pts])
+        dev_exact = np.abs(rm / rm_exact - 1.0)
+        dev_top = np.abs(rm[:-1] / rm[-1] - 1.0)
+        label = _label(rest)
+        lines += [f"{label}; exact Rm_crit = {rm_exact:.4f}:", "",
+                  "| N | Rm_crit | rel. deviation from exact | from the highest resolution |",
+                  "|---|---|---|---|"]
+        for k in range(n.size):
+            top = f"{dev_top[k]:.4f}" if k < n.size - 1 else "-"
+            lines.append(f"| {round(n[k] ** (1 / 3))}^3 | {rm[k]:.4f} | {dev_exact[k]:.4f} | {top} |")
+        b, e = loglog_slope(n, dev_exact)
+        lines += ["", f"- deviation from exact ~ N^{b:.3f}" + (f" +/- {e:.3f}" if e == e else "")
+                  + f" over {n.size} resolutions"]
+        if n.size >= 3:
+            b, e = loglog_slope(n[:-1], dev_top)
+            lines.append(f"- deviation from the highest resolution ~ N^{b:.3f}"
+                         + (f" +/- {e:.3f}" if e == e else "") + f" over {n.size - 1} resolutions "
+                         "(the paper's measure; DI: -0.762 +/- 0.023)")
+        lines.append("")
+        ax.loglog(n, dev_exact, "o-", label=f"from exact ({label})")
+        if n.size >= 2:
+            ax.loglog(n[:-1], dev_top, "s--", label=f"from {round(n[-1] ** (1 / 3))}^3 ({label})")
+    n_all = np.array(sorted({p[0] for pts in groups.values() for p in pts}), float)
+    d0 = max(np.abs(p[1] / rm_exact - 1.0) for pts in groups.values() for p in pts)
+    ax.loglog(n_all, d0 * (n_all / n_all[0]) ** -0.5, "k:", lw=0.8, label=r"$\propto N^{-1/2}$")
+    ax.loglog(n_all, d0 * (n_all / n_all[0]) ** -1.0, "k-.", lw=0.8, label=r"$\propto N^{-1}$")
+    ax.set_xlabel("particles N")
+    ax.set_ylabel(r"$|R_m^{crit}(N) / R_m^{crit,ref} - 1|$")
+    ax.set_title("Roberts flow I: critical Rm against resolution", fontsize=9)
+    ax.legend(fontsize=7)
+    fig.tight_layout()
+    fig.savefig(out / "critical_rm.png", dpi=110)
+    plt.close(fig)
+    return lines
 
 
 def _plots(sweep, rows, out: Path) -> None:

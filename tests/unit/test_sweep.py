@@ -53,3 +53,19 @@ def test_bad_sweep_files_are_refused_with_the_key_and_value(tmp_path, edit, word
         load_sweep(_write(tmp_path, edit(GOOD)))
     for w in words:
         assert w in str(err.value)
+
+
+def test_critical_rm_convergence_recovers_a_power_law(tmp_path):
+    """Rm_crit(N) = Rm (1 + c N^-0.75) at four resolutions: the fitted slope of the deviation
+    from the exact value is -0.75 (zero standard error), and the table lists every N."""
+    from cosmo_spmhd.analysis.work_precision import N_SIDE, critical_rm_convergence
+
+    rm_exact = 5.5218
+    crit = [({N_SIDE: n}, n ** 3, rm_exact * (1.0 + 3.0 * (n ** 3) ** -0.75)) for n in (16, 24, 32, 48)]
+    lines = critical_rm_convergence(crit, rm_exact, tmp_path)
+    text = "\n".join(lines)
+    assert "deviation from exact ~ N^-0.750 +/- 0.000 over 4 resolutions" in text
+    assert "deviation from the highest resolution" in text
+    for n in (16, 24, 32, 48):
+        assert f"| {n}^3 |" in text
+    assert (tmp_path / "critical_rm.png").exists()
