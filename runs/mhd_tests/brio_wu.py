@@ -58,6 +58,7 @@ def reference(n_cells: int):
 
 
 FIELD_WIDTH = 1.0
+DEFAULT_N = [60, 120, 240]
 
 
 def run_brio_wu(n: int, out: Path, *, load: str = "glass", overrides=(), log=print,
@@ -130,7 +131,10 @@ def write_report(results: list[dict], path_md: Path, path_png: Path, load: str,
                 if field_width else "jump sharp") + ". Reference: "
              "MUSCL-HLL on 8000 cells (cosmo_spmhd/analysis/mhd_fv.py; converged to 1e-3 in the "
              "wave positions between 2000 and 16000 cells). Reproduce: "
-             "`python runs/mhd_tests/brio_wu.py" + ("" if field_width == FIELD_WIDTH else
+             "`python runs/mhd_tests/brio_wu.py"
+             + ("" if [r["n"] for r in results] == DEFAULT_N else
+                " --n " + " ".join(str(r["n"]) for r in results))
+             + ("" if field_width == FIELD_WIDTH else
                                                    f" --field-width {field_width:g}")
              + "".join(f" --set {o}" for o in overrides) + "`.", "",
              "Wave positions (offset from the interface; error in local smoothing lengths h):", "",
@@ -202,7 +206,7 @@ def main(argv=None) -> int:
             raise SystemExit(f"--field-width {argv[i + 1]}: must be >= 0 (smoothing lengths)")
         del argv[i:i + 2]
     results, res, load, overrides = run_study(
-        "brio_wu", [60, 120, 240],
+        "brio_wu", DEFAULT_N,
         lambda *a, **k: run_brio_wu(*a, reuse=reuse, field_width=field_width, **k),
         lambda r: (f"max wave error {max(r['err_h'].values()):.2f} h, oscillation "
                    f"{max(o['ripple'] for o in r['oscillation'].values()):.3f}, R0 {r['R0_mean_final']:.3g}, "
