@@ -112,6 +112,13 @@ class TubeState:
     B: tuple = (0.0, 0.0, 0.0)
 
 
+def _interface_distance(x: np.ndarray, length: float) -> np.ndarray:
+    """Signed distance from the nearer interface (x = length/2 or its mirror x = 0 = length),
+    positive in the right state."""
+    half = 0.5 * length
+    return np.where(x >= half, np.minimum(x - half, length - x), -np.minimum(half - x, x))
+
+
 def write_tube_ics(path, n_left: int, left: TubeState, right: TubeState, gamma: float, *,
                    particle_load: str = "glass", cross_cells: int = 6, kernel: str = "cubic_spline",
                    eta: float = 1.2348, seed: int = 1, calibrate_mass: bool = True,
@@ -135,19 +142,20 @@ def write_tube_ics(path, n_left: int, left: TubeState, right: TubeState, gamma: 
     removes and which was the largest single part of the Sod L1 error at n = 96."""
     from .ic_file import write_initial_conditions
 
+    if field_width < 0.0:
+        raise ValueError(f"field_width = {field_width}: must be >= 0 (0 for a jump)")
     t = two_state_tube(n_left, left.rho, right.rho, cross_cells=cross_cells,
                        particle_load=particle_load, seed=seed)
     mass = np.full(t.n, t.mass)
     spacing = np.where(t.left, (t.mass / left.rho) ** (1 / 3), (t.mass / right.rho) ** (1 / 3))
     rho, h = load_density(t.pos, mass, t.box, eta * spacing, kernel, eta)
+    d = _interface_distance(t.pos[:, 0], float(t.box[0]))
     if calibrate_mass:
         from cosmo_spmhd.kernels import Kernel
 
-        x = t.pos[:, 0]
-        half = 0.5 * t.box[0]
         # Two supports of the coarser state clear both interfaces (x = half and x = 0).
         margin = 2.0 * Kernel.from_name(kernel).gamma * float(h.max())
-        far = np.minimum(np.abs(x - half), np.minimum(x, t.box[0] - x)) > margin
+        far = np.abs(d) > margin
         for side, state in ((t.left, left), (~t.left, right)):
             sel = side & far
             if not sel.any():
@@ -159,12 +167,7 @@ def write_tube_ics(path, n_left: int, left: TubeState, right: TubeState, gamma: 
     P = np.where(t.left, left.P, right.P)
     u = P / ((gamma - 1.0) * rho)
     vel = np.where(side, np.asarray(left.v, float), np.asarray(right.v, float))
-    if field_width < 0.0:
-        raise ValueError(f"field_width = {field_width}: must be >= 0 (0 for a jump)")
     if field_width > 0.0:
-        x = t.pos[:, 0]
-        half = 0.5 * t.box[0]
-        d = np.where(x >= half, np.minimum(x - half, t.box[0] - x), -np.minimum(half - x, x))
         frac = 0.5 * (1.0 + np.tanh(d / field_width))[:, None]
         B = np.asarray(left.B, float) + (np.asarray(right.B, float) - np.asarray(left.B, float)) * frac
     else:
