@@ -473,7 +473,7 @@ class Simulation:
             s = self.store
             view = self.domain.view(s, self.hydro.ghost_fields)
             n_over = self.comm.sum(self.hydro.density(view, self.box, self.pairs,
-                                                      self.pairs.Hb[:s.n] - 2.0 * dmax))
+                                                      self.pairs.support_limit(dmax)))
             if n_over == 0:
                 return passengers
             # Some h outgrew the list (or the ghost layer): widen both around the new h
@@ -514,6 +514,7 @@ class Simulation:
         timed = self.timers
         with timed("drift"):
             drift_midpoint(self.flow.fid, self.flow.coeffs, s.pos, dt, self.box)
+            self.pairs.note_flow_drift(dt, self.flow.gradient_bound())
         st.time += dt
         st.step += 1
         predicted = self._neighbours_and_density(predicted)
@@ -538,12 +539,20 @@ class Simulation:
         comm = self.comm
         with self.timers("neighbours"):
             dmax = comm.max(self.pairs.max_displacement(self.store.pos, self.box))
-            if not comm.min(int(self.pairs.valid(self.kernel.gamma * self.store.h, dmax))):
+            # A step that ends at a snapshot builds its list there, as a restart from that
+            # snapshot does: the continued and the restarted run then share every list
+            # (and so every sum order) from that point on.
+            if self._snapshot_due() or not comm.min(
+                    int(self.pairs.valid(self.kernel.gamma * self.store.h, dmax))):
                 predicted = self._rebuild(predicted)
                 self.state.list_builds += 1
                 dmax = 0.0
         with self.timers("density"):
             return self._density(dmax, predicted)
+
+    def _snapshot_due(self) -> bool:
+        st = self.state
+        return st.time >= st.next_snapshot - 1e-9 * max(1.0, abs(st.time))
 
     def _output_due(self) -> bool:
         # The metric ingredients cost a third of the pass: only on steps that end at an output.

@@ -45,6 +45,15 @@ class PrescribedFlow:
             return math.sqrt(0.25 * c[0] ** 2 * 2 + 0.25 * c[1] ** 2)
         return math.sqrt(c[0] ** 2 + c[1] ** 2 + c[2] ** 2)
 
+    def gradient_bound(self) -> float:
+        """An upper bound on the operator norm of grad v anywhere: the largest Frobenius
+        norm. Roberts: k^2 (2 v0^2 (cx^2 cy^2 + sx^2 sy^2) + w0^2 (cx^2 sy^2 + sx^2 cy^2))
+        <= k^2 (2 v0^2 + w0^2); ABC: exactly k^2 (A^2 + B^2 + C^2) everywhere."""
+        c = self.coeffs
+        if self.fid == ROBERTS:
+            return abs(c[2]) * math.sqrt(2.0 * c[0] ** 2 + c[1] ** 2)
+        return abs(c[3]) * math.sqrt(c[0] ** 2 + c[1] ** 2 + c[2] ** 2)
+
     def velocities(self, pos: np.ndarray) -> np.ndarray:
         out = np.empty_like(pos)
         flow_velocity(self.fid, self.coeffs, pos, out)

@@ -29,6 +29,13 @@ import numba as nb
 import numpy as np
 
 
+# Search cells as a fraction of the mean build radius. Measured on a 32^3 glass (one
+# process, alternating builds): 0.5, 0.6, 0.75 and 1.0 cost 1.15, 1.0, 1.03 and 1.4 times
+# on one thread; finer cells pay for the per-cell bookkeeping, coarser ones for the
+# candidates outside the sphere.
+_CELL_FRACTION = 0.6
+
+
 @nb.njit(inline="always", cache=True)
 def min_image(d, L):
     if d > 0.5 * L:
@@ -144,10 +151,16 @@ def _cell_max(Hb, cell, nc):
 
 @nb.njit(parallel=True, cache=True)
 def _pair_scan_pruned(pos, Hb, box, ncell, reach, cell_start, order, cell, cell_hmax,
-                      offsets, counts, nbr, fill):
+                      pos_c, Hb_c, offsets, counts, nbr, fill):
     """Like _pair_scan on cells smaller than the largest support: each particle visits the
     cells within ``reach`` cells and skips those whose nearest point is farther than both
-    its own radius and the largest radius held in the cell."""
+    its own radius and the largest radius held in the cell.
+
+    ``pos_c`` and ``Hb_c`` are the positions and radii in cell order (pos[order]), so a
+    cell's candidates are read contiguously. The reach spans fewer cells than the grid,
+    so each visited cell is one periodic image: its offset, added to x_j - x_i, is the
+    minimum image of every candidate in it (with the same rounding). A scan of whole
+    cells at a time, rows tested together against each candidate, was no faster."""
     n = counts.shape[0]
     cs0 = box[0] / ncell[0]
     cs1 = box[1] / ncell[1]
@@ -164,24 +177,52 @@ def _pair_scan_pruned(pos, Hb, box, ncell, reach, cell_start, order, cell, cell_
         k = offsets[i]
         cap = offsets[i + 1] - k if fill else 0
         cnt = 0
+        # The z row of cells is the same for every (x, y) column: its wrapped indices,
+        # image offsets and squared gaps once per particle.
+        nz = 2 * reach[2] + 1
+        gz2 = np.empty(nz)
+        azs = np.empty(nz, dtype=np.int64)
+        szs = np.empty(nz)
+        for q in range(nz):
+            uz = cz + q - reach[2]
+            lo = uz * cs2 - zi
+            gz = max(0.0, lo, -(lo + cs2))
+            gz2[q] = gz * gz
+            azs[q] = uz % ncell[2]
+            szs[q] = (uz - azs[q]) // ncell[2] * box[2]
         for dxc in range(-reach[0], reach[0] + 1):
-            lo = (cx + dxc) * cs0 - xi
+            ux = cx + dxc
+            lo = ux * cs0 - xi
             gx = max(0.0, lo, -(lo + cs0))
-            ax = (cx + dxc) % ncell[0]
+            ax = ux % ncell[0]
+            sx = (ux - ax) // ncell[0] * box[0]
             for dyc in range(-reach[1], reach[1] + 1):
-                lo = (cy + dyc) * cs1 - yi
+                uy = cy + dyc
+                lo = uy * cs1 - yi
                 gy = max(0.0, lo, -(lo + cs1))
-                ay = (cy + dyc) % ncell[1]
-                for dzc in range(-reach[2], reach[2] + 1):
-                    lo = (cz + dzc) * cs2 - zi
-                    gz = max(0.0, lo, -(lo + cs2))
-                    az = (cz + dzc) % ncell[2]
-                    cc = (ax * ncell[1] + ay) * ncell[2] + az
+                gxy2 = gx * gx + gy * gy
+                ay = uy % ncell[1]
+                sy = (uy - ay) // ncell[1] * box[1]
+                row = (ax * ncell[1] + ay) * ncell[2]
+                for q in range(nz):
+                    cc = row + azs[q]
                     R = Hi if Hi > cell_hmax[cc] else cell_hmax[cc]
-                    if gx * gx + gy * gy + gz * gz >= R * R:
+                    if gxy2 + gz2[q] >= R * R:
                         continue
-                    cnt = _scan_cell(i, cc, xi, yi, zi, Hi, pos, Hb, box, cell_start, order,
-                                     nbr, k, cap, cnt, fill)
+                    sz = szs[q]
+                    for t in range(cell_start[cc], cell_start[cc + 1]):
+                        dx = (pos_c[t, 0] - xi) + sx
+                        dy = (pos_c[t, 1] - yi) + sy
+                        dz = (pos_c[t, 2] - zi) + sz
+                        r2 = dx * dx + dy * dy + dz * dz
+                        Hm = Hi if Hi > Hb_c[t] else Hb_c[t]
+                        if r2 < Hm * Hm:
+                            j = order[t]
+                            if j == i:
+                                continue
+                            if fill and cnt < cap:
+                                nbr[k + cnt] = j
+                            cnt += 1
         counts[i] = cnt
 
 
@@ -235,6 +276,10 @@ class PairList:
     pos_build: np.ndarray  # positions at build time
     ncell: np.ndarray
     builds: int = 1
+    # Bound on |d_i - d_j| / r_ij(build) for the displacements d since the build, from a
+    # prescribed flow's velocity-gradient bound (``note_flow_drift``); None otherwise.
+    strain: float | None = None
+    _growth: float = 1.0
 
     @property
     def n_pairs(self) -> int:
@@ -251,10 +296,35 @@ class PairList:
         """Largest distance any row particle has moved since the list was built."""
         return float(_max_displacement(pos[:self.n_rows], self.pos_build, box))
 
+    def note_flow_drift(self, dt: float, L: float) -> None:
+        """Account for one midpoint-rule drift x -> x + dt v(x + dt/2 v(x)) along a
+        steady flow whose velocity gradient is bounded by L (operator norm).
+
+        The step map moves the separation of two particles by at most
+        dt L (1 + dt L / 2) times that separation and stretches it by at most
+        1 + dt L + (dt L)^2 / 2, so the bound on |d_i - d_j| / r_ij(build) grows by the
+        first factor times the accumulated stretch (exactly so, step by step)."""
+        a = dt * L
+        self.strain = (self.strain or 0.0) + a * (1.0 + 0.5 * a) * self._growth
+        self._growth *= 1.0 + a + 0.5 * a * a
+
+    def support_limit(self, dmax: float) -> np.ndarray:
+        """Largest support H of each row particle for which the list still holds every
+        pair that can interact.
+
+        A pair left out had r_ij >= max(Hb_i, Hb_j) at the build; it now has r_ij at
+        least that minus 2 dmax, and, under a prescribed flow, at least (1 - strain)
+        times it. Whichever bound is larger applies."""
+        Hb = self.Hb[:self.n_rows]
+        limit = Hb - 2.0 * dmax
+        if self.strain is not None:
+            limit = np.maximum(limit, Hb * (1.0 - self.strain))
+        return limit
+
     def valid(self, H: np.ndarray, dmax: float) -> bool:
         """True while every pair of a row particle that can interact at supports H
         (of the row particles) was in the list."""
-        return bool(np.all(H[:self.n_rows] + 2.0 * dmax <= self.Hb[:self.n_rows]))
+        return bool(np.all(H[:self.n_rows] <= self.support_limit(dmax)))
 
 
 @nb.njit(parallel=True, cache=True)
@@ -309,19 +379,22 @@ def build_pair_list(pos: np.ndarray, H: np.ndarray, box: np.ndarray, skin: float
             _order_cells_by_id(cell_start, order, ids)
         return cell_start, order, cell
 
-    # Cells of half the mean support, pruned against each particle's and each cell's
-    # largest radius: no blow-up of candidates where supports vary a lot (a prescribed
+    # Cells of a fraction of the mean support, pruned against each particle's and each
+    # cell's largest radius: no blow-up of candidates where supports vary a lot (a prescribed
     # flow clumps particles).
     g = grid if grid is not None else GridChoice.local(Hb)
-    ncell = np.maximum(1, np.minimum(256, np.floor(box / (0.5 * g.mean_Hb)))).astype(np.int64)
+    cell_size = _CELL_FRACTION * g.mean_Hb
+    ncell = np.maximum(1, np.minimum(256, np.floor(box / cell_size))).astype(np.int64)
     reach = np.ceil(g.max_Hb / (box / ncell)).astype(np.int64)
     if np.all(2 * reach + 1 <= ncell):
         cell_start, order, cell = binned(ncell)
         cmax = _cell_max(Hb, cell, int(ncell.prod()))
+        pos_c = np.ascontiguousarray(pos[order])
+        Hb_c = Hb[order]
 
         def scan(offsets, counts, nbr, fill):
             _pair_scan_pruned(pos, Hb, box, ncell, reach, cell_start, order, cell, cmax,
-                              offsets, counts, nbr, fill)
+                              pos_c, Hb_c, offsets, counts, nbr, fill)
     else:
         ncell = np.maximum(1, np.minimum(256, np.floor(box / g.max_Hb))).astype(np.int64)
         cell_start, order, cell = binned(ncell)

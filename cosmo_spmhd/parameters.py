@@ -101,8 +101,9 @@ SPH = Section(
           min=0.0, max=0.1, min_exclusive=True),
         P("CFL_condition", float, 0.1, "Courant-Friedrichs-Lewy factor of the signal-speed time step.",
           min=0.0, max=1.0, min_exclusive=True),
-        P("neighbour_skin", float, 0.25,
-          "Ours: fractional widening of the pair-list radius so that the list lasts several steps.",
+        P("neighbour_skin", float, 0.15,
+          "Ours: fractional widening of the pair-list radius so that the list lasts several steps "
+          "(0.15: fastest of 0.1-0.35 on the 32^3 Roberts flow and the n = 120 Brio-Wu tube).",
           min=0.0, max=2.0),
         P("h_max", float, 0.0, "Maximal smoothing length; 0 means no cap.", unit="L", min=0.0),
         P("viscosity_alpha", float, 0.1, "Initial artificial-viscosity coefficient (hydro 'sphenix' only).",

@@ -67,3 +67,62 @@ def test_one_pass_build_with_a_capacity_hint_gives_the_same_list():
         pl = build_pair_list(pos, H, box, skin=0.2, capacity_hint=hint)
         assert np.array_equal(pl.offsets, ref.offsets)
         assert _lists(pl) == _lists(ref)
+
+
+@pytest.mark.parametrize("flow", ["roberts", "abc"])
+def test_flow_gradient_bound_holds_everywhere(flow):
+    from cosmo_spmhd.forcing import PrescribedFlow
+
+    f = PrescribedFlow.roberts() if flow == "roberts" else PrescribedFlow.abc(*(3 * [3 ** -0.5]))
+    rng = np.random.default_rng(5)
+    x = rng.uniform(0, 2 * np.pi, (400, 3))
+    eps = 1e-6
+    worst = 0.0
+    for p in x:
+        J = np.empty((3, 3))
+        for d in range(3):
+            e = np.zeros(3)
+            e[d] = eps
+            J[:, d] = (f.velocities((p + e)[None]) - f.velocities((p - e)[None]))[0] / (2 * eps)
+        worst = max(worst, np.linalg.norm(J, 2))
+    assert worst <= f.gradient_bound() * (1 + 1e-6)
+    # Not loose by more than the Frobenius-to-operator-norm factor.
+    assert worst >= f.gradient_bound() / np.sqrt(3)
+
+
+def test_strain_bound_covers_pairs_drifted_along_the_flow():
+    """The relative displacement of every pair after many midpoint drifts stays below the
+    bound the list accumulates, and a list kept by that bound holds every pair that
+    interacts (against a brute-force search on the drifted positions)."""
+    from cosmo_spmhd.forcing import PrescribedFlow, drift_midpoint
+
+    f = PrescribedFlow.roberts()
+    box = np.full(3, 2 * np.pi)
+    rng = np.random.default_rng(6)
+    pos = rng.uniform(0, 1, (1500, 3)) * box
+    H = np.full(len(pos), 0.9)
+    pl = build_pair_list(pos, H, box, skin=0.15)
+    pos0 = pos.copy()
+    dt = 0.02
+    steps = 0
+    while True:
+        trial = pos.copy()
+        drift_midpoint(f.fid, f.coeffs, trial, dt, box)
+        saved = (pl.strain, pl._growth)
+        pl.note_flow_drift(dt, f.gradient_bound())
+        if not pl.valid(H, pl.max_displacement(trial, box)):
+            pl.strain, pl._growth = saved
+            break
+        pos = trial
+        steps += 1
+    # The list outlived what the displacement rule alone allows.
+    assert steps >= 2 and np.any(H + 2.0 * pl.max_displacement(pos, box) > pl.Hb)
+    d = pos - pos0  # no wrap in the displacement: unwrap it
+    d -= box * np.round(d / box)
+    i, j = np.triu_indices(len(pos), 1)
+    r0 = pos0[i] - pos0[j]
+    r0 = np.linalg.norm(r0 - box * np.round(r0 / box), axis=1)
+    near = r0 < 3.0
+    rel = np.linalg.norm(d[i[near]] - d[j[near]], axis=1)
+    assert np.all(rel <= pl.strain * r0[near] * (1 + 1e-9))
+    assert all(a >= b for a, b in zip(_lists(pl), brute_force_pairs(pos, H, box)))
