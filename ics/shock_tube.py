@@ -122,7 +122,7 @@ def _interface_distance(x: np.ndarray, length: float) -> np.ndarray:
 def write_tube_ics(path, n_left: int, left: TubeState, right: TubeState, gamma: float, *,
                    particle_load: str = "glass", cross_cells: int = 6, kernel: str = "cubic_spline",
                    eta: float = 1.2348, seed: int = 1, calibrate_mass: bool = True,
-                   field_width: float = 0.0) -> TubeLoad:
+                   field_width: float = 0.0, equal_spacing: bool = False) -> TubeLoad:
     """IC file of a two-state tube. u is set from the state pressure and each particle's
     SPH density, so that P is exactly piecewise constant at t = 0: with u from the state
     density instead, the particles next to the interface start with a pressure error of
@@ -139,15 +139,25 @@ def write_tube_ics(path, n_left: int, left: TubeState, right: TubeState, gamma: 
     density of its particles away from the interfaces equals the state density: the
     kernel sum over a glass underestimates its mass density by a fixed fraction (measured
     -0.44 % for the 12^3 glass with the cubic spline at eta = 1.2348), which no resolution
-    removes and which was the largest single part of the Sod L1 error at n = 96."""
+    removes and which was the largest single part of the Sod L1 error at n = 96.
+
+    With ``equal_spacing`` both states share one load of n_left spacings per half-length
+    and the density jump is carried by the particle masses: any density ratio, not only
+    the cube of an integer (the isolated slow shock of runs/mhd_tests/slow_shock.py)."""
     from .ic_file import write_initial_conditions
 
     if field_width < 0.0:
         raise ValueError(f"field_width = {field_width}: must be >= 0 (0 for a jump)")
-    t = two_state_tube(n_left, left.rho, right.rho, cross_cells=cross_cells,
-                       particle_load=particle_load, seed=seed)
-    mass = np.full(t.n, t.mass)
-    spacing = np.where(t.left, (t.mass / left.rho) ** (1 / 3), (t.mass / right.rho) ** (1 / 3))
+    if equal_spacing:
+        t = two_state_tube(n_left, 1.0, 1.0, cross_cells=cross_cells,
+                           particle_load=particle_load, seed=seed)
+        mass = np.where(t.left, left.rho, right.rho) * t.mass
+        spacing = np.full(t.n, t.mass ** (1 / 3))
+    else:
+        t = two_state_tube(n_left, left.rho, right.rho, cross_cells=cross_cells,
+                           particle_load=particle_load, seed=seed)
+        mass = np.full(t.n, t.mass)
+        spacing = np.where(t.left, (t.mass / left.rho) ** (1 / 3), (t.mass / right.rho) ** (1 / 3))
     rho, h = load_density(t.pos, mass, t.box, eta * spacing, kernel, eta)
     d = _interface_distance(t.pos[:, 0], float(t.box[0]))
     if calibrate_mass:

@@ -300,3 +300,37 @@ def test_tube_field_width_gives_a_tanh_reversal_at_both_interfaces(tmp_path):
     with pytest.raises(ValueError, match="field_width"):
         write_tube_ics(tmp_path / "bad.hdf5", 24, left, right, 2.0, particle_load="lattice",
                        field_width=-1.0)
+
+
+def test_equal_spacing_tube_carries_any_density_ratio_in_the_masses(tmp_path):
+    """write_tube_ics(equal_spacing=True): one lattice for both states, a density ratio that
+    is no integer cube (2.011, the Brio-Wu slow shock), carried by the masses; the SPH
+    density away from the interfaces is each state's and the pressure is exact."""
+    import h5py
+
+    from ics.shock_tube import TubeState, load_density, write_tube_ics
+
+    left = TubeState(rho=0.2353, P=0.5154, v=(0.598, -1.5827, 0.0), B=(0.75, -0.5342, 0.0))
+    right = TubeState(rho=0.1170, P=0.0876, v=(-0.2405, -0.1674, 0.0), B=(0.75, -0.9022, 0.0))
+    with pytest.raises(ValueError, match="perfect cube"):
+        write_tube_ics(tmp_path / "no.hdf5", 24, left, right, 2.0, particle_load="lattice")
+    path = tmp_path / "tube.hdf5"
+    write_tube_ics(path, 24, left, right, 2.0, particle_load="lattice", equal_spacing=True)
+    with h5py.File(path, "r") as f:
+        pos = f["PartType0/Coordinates"][:]
+        m = f["PartType0/Masses"][:]
+        u = f["PartType0/InternalEnergies"][:]
+        v = f["PartType0/Velocities"][:]
+        box = f["Header"].attrs["BoxSize"]
+        h = f["PartType0/SmoothingLengths"][:]
+    x = pos[:, 0]
+    # One spacing: the same number of particles per unit length on both sides.
+    assert np.sum(x < 1.0) == np.sum(x >= 1.0)
+    rho, _ = load_density(pos, m, np.asarray(box, float), h)
+    d = np.where(x >= 1.0, np.minimum(x - 1.0, 2.0 - x), -np.minimum(1.0 - x, x))
+    far = np.abs(d) > 0.3
+    for side, st in ((d < 0, left), (d > 0, right)):
+        assert abs(rho[side & far].mean() / st.rho - 1.0) < 1e-6
+        assert np.allclose(v[side], st.v)
+    P = (2.0 - 1.0) * rho * u
+    assert np.allclose(P[d < 0], left.P) and np.allclose(P[d > 0], right.P)
