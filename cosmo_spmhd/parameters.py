@@ -175,6 +175,13 @@ MHD = Section(
           "weights of the Dedner terms ran away (u = 100 at 16^3, ABC at Rm = 60); with 0.5 the same "
           "run is stable and its growth rate unchanged (docs/kinematic_results.md).",
           min=0.0, max=1.0),
+        P("volume_weighted_stretching", bool, False,
+          "Ours: the stretching term with neighbour volumes m_b/rho_b instead of m_b/rho_a, and "
+          "the Maxwell tension with 1/(rho_a rho_b), its energy-conserving partner. Across a "
+          "density jump the paper's form (eq. 17) changes the magnetic flux 16 % faster than its "
+          "boundary fluxes; this one 2 % (the Brio-Wu slow shock alone, "
+          "runs/mhd_tests/slow_shock.md). Off by default: the kinematic results and the "
+          "committed shock-test results are made with eq. 17."),
         P("normalised_laplacian", bool, True,
           "Ours: divide the Ohmic (Brookshaw) Laplacian by its particle sum for r^2/2, which is 3 "
           "in the continuum, so that its normalisation survives biased SPH neighbour volumes (a "

@@ -133,7 +133,8 @@ class Sphenix(DensityOnly):
                    store.omega, store.u, store.P, store.c_h, store.B, store.alpha_visc, store.balsara,
                    store.alpha_diff, box, pairs.offsets, pairs.nbr, mhd.mu0, mhd.eta,
                    mhd.alpha_B, mhd.omega_floor, mhd.tensile_correction, self.adiabatic,
-                   store.accel, store.du_dt, store.v_sig, self.hubble_flow)
+                   store.accel, store.du_dt, store.v_sig, self.hubble_flow,
+                   mhd.volume_weighted_stretching)
 
     # ------------------------------------------------------------- integration
     def kick(self, store: ParticleStore, dt: float) -> None:

@@ -111,7 +111,7 @@ def gradient_pass(kid, gamma, pos, vel, mass, h, rho, omega, u, alpha_visc, c, b
 @nb.njit(parallel=True, cache=True)
 def force_pass(kid, gamma, pos, vel, mass, h, rho, omega, u, P, c, B, alpha_visc, balsara,
                alpha_diff, box, offsets, nbr, mu0, eta, alpha_B, omega_floor, tensile,
-               adiabatic, accel, du_dt, v_sig, hubble_flow=0.0):
+               adiabatic, accel, du_dt, v_sig, hubble_flow=0.0, volume_tension=False):
     # Rows to compute: the pair list's; the neighbour arrays may be longer (ghosts appended).
     n = offsets.shape[0] - 1
     inv_mu0 = 1.0 / mu0
@@ -161,7 +161,12 @@ def force_pass(kid, gamma, pos, vel, mass, h, rho, omega, u, P, c, B, alpha_visc
             Bbx = B[b, 0]
             Bby = B[b, 1]
             Bbz = B[b, 2]
-            sx, sy, sz, ds = stress_pair(mb, qa, qb, Fa, Fb, ex, ey, ez, Pa, P[b],
+            if volume_tension:
+                ta = tb = 1.0 / (rho_a * rho_b)
+            else:
+                ta = qa
+                tb = qb
+            sx, sy, sz, ds = stress_pair(mb, qa, qb, ta, tb, Fa, Fb, ex, ey, ez, Pa, P[b],
                                          Bax, Bay, Baz, Bbx, Bby, Bbz, inv_mu0)
             ax += sx
             ay += sy

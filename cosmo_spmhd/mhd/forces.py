@@ -11,6 +11,15 @@ and the symmetric divergence sum
 
     D_a += m_b [q_a F_a B_a + q_b F_b B_b] . e,
 
+where the tension (B B) part and D may carry other weights t_a, t_b than q_a, q_b. Why:
+with beta = B / rho, E_B = sum_a m_a rho_a beta_a^2 / 2 changes as
+dE_B/dt = sum_a m_a (rho_a beta_a . dbeta_a/dt + beta_a^2 drho_a/dt / 2). The SPH continuity
+equation drho_a/dt = 1/Omega_a sum_b m_b v_ab . grad_a W_ab(h_a) fixes the isotropic part
+(weight q). A stretching term dbeta_a/dt = -sum_b w_ab v_ab (B_a . grad_a W_ab(h_a)) then
+makes dE_B/dt = -sum_a m_a v_a . a_a with the tension weight t_a = w_ab / m_b: eq. 17
+(w_ab = m_b q_a) gives t = q, the volume-weighted term of MHD:volume_weighted_stretching
+(w_ab = m_b / (rho_a rho_b)) gives t_a = t_b = 1 / (rho_a rho_b).
+
 from which the Borve et al. (2001) monopole correction M_a = -beta_a B_a D_a / mu0
 removes the B (div B) part of the stress force that drives the tensile instability
 (Price 2012, sec. 4.5; Price et al. 2018, eq. 171). The weight beta_a follows SWIFT's
@@ -22,14 +31,16 @@ import numba as nb
 
 
 @nb.njit(inline="always", cache=True)
-def stress_pair(mb, qa, qb, Fa, Fb, ex, ey, ez, Pa, Pb, Bax, Bay, Baz, Bbx, Bby, Bbz, inv_mu0):
-    """Acceleration of a from the stress of the pair and the pair's term of D_a."""
+def stress_pair(mb, qa, qb, ta, tb, Fa, Fb, ex, ey, ez, Pa, Pb, Bax, Bay, Baz, Bbx, Bby, Bbz,
+                inv_mu0):
+    """Acceleration of a from the stress of the pair and the pair's term of D_a; q weights
+    the isotropic part, t the tension and D."""
     Ba2 = Bax * Bax + Bay * Bay + Baz * Baz
     Bb2 = Bbx * Bbx + Bby * Bby + Bbz * Bbz
     wa = qa * Fa
     wb = qb * Fb
-    Bae = wa * (Bax * ex + Bay * ey + Baz * ez)
-    Bbe = wb * (Bbx * ex + Bby * ey + Bbz * ez)
+    Bae = ta * Fa * (Bax * ex + Bay * ey + Baz * ez)
+    Bbe = tb * Fb * (Bbx * ex + Bby * ey + Bbz * ez)
     iso = wa * (Pa + 0.5 * inv_mu0 * Ba2) + wb * (Pb + 0.5 * inv_mu0 * Bb2)
     ax = -mb * (iso * ex - inv_mu0 * (Bae * Bax + Bbe * Bbx))
     ay = -mb * (iso * ey - inv_mu0 * (Bae * Bay + Bbe * Bby))

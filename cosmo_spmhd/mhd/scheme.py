@@ -34,6 +34,7 @@ class DirectInduction:
     normalised_laplacian: bool
     keep_terms: bool
     tensile_correction: bool = True
+    volume_weighted_stretching: bool = False
     # A prescribed flow makes the field passive: the induction equation is linear in B, so
     # nothing may depend on its amplitude. The Alfven speed then stays out of the cleaning
     # and signal speeds (with it, a growing dynamo field drove the CFL step of a kinematic
@@ -52,6 +53,7 @@ class DirectInduction:
                    corrected_gradients=m.corrected_gradients, omega_floor=m.grad_h_floor,
                    normalised_laplacian=m.normalised_laplacian, keep_terms=keep_terms,
                    tensile_correction=m.tensile_correction,
+                   volume_weighted_stretching=m.volume_weighted_stretching,
                    passive_field=scene["Scheme"].velocity == "prescribed")
 
     @property
@@ -102,7 +104,7 @@ class DirectInduction:
                        pairs.nbr, self.eta, self.alpha_B, self.sigma_h, self.sigma_divv,
                        self.sigma_p, self.corrected_gradients, store.dB_over_rho_dt, store.dpsi_hat_dt, store.divB,
                        store.curlB, store.divv, store.grad1, store.v_sig, *terms, self.mu0, *extra,
-                       self.omega_floor, self.normalised_laplacian)
+                       self.omega_floor, self.normalised_laplacian, self.volume_weighted_stretching)
 
     def timestep_candidates(self, store: ParticleStore, cfl: float) -> dict[str, np.ndarray]:
         """Per-particle limits beyond the CFL one: Ohmic diffusion and Dedner damping/waves."""
