@@ -181,7 +181,8 @@ MHD = Section(
           "density jump the paper's form (eq. 17) changes the magnetic flux 16 % faster than its "
           "boundary fluxes; this one 2 % (the Brio-Wu slow shock alone, "
           "runs/mhd_tests/slow_shock.md). Off by default: the kinematic results and the "
-          "committed shock-test results are made with eq. 17."),
+          "committed shock-test results are made with eq. 17. Where MHD:corrected_gradients "
+          "applies, its linear-exact stretching replaces either form."),
         P("normalised_laplacian", bool, True,
           "Ours: divide the Ohmic (Brookshaw) Laplacian by its particle sum for r^2/2, which is 3 "
           "in the continuum, so that its normalisation survives biased SPH neighbour volumes (a "
