@@ -22,7 +22,7 @@ sys.path.insert(0, str(HERE))
 
 from cosmo_spmhd.analysis.shock_tube import convergence_order  # noqa: E402
 from ics.alfven import AMPLITUDE, alfven_fields, write_alfven_ics  # noqa: E402
-from study import run_scene, run_study  # noqa: E402
+from study import results_tag, run_scene, run_study  # noqa: E402
 
 SCENE = HERE / "alfven.toml"
 
@@ -96,10 +96,11 @@ def write_report(results, path_md: Path, path_png: Path) -> float:
 
 
 def main() -> int:
-    results, res, _, _ = run_study(
+    results, res, _, overrides = run_study(
         "alfven", [16, 32, 64], run_alfven,
         lambda r: f"error {r['err']:.3e}, amplitude {r['amplitude']:.4f}, wall {r['wall']:.0f} s")
-    order = write_report(results, res / "alfven.md", res / "alfven.png")
+    tag = results_tag(overrides)
+    order = write_report(results, res / f"alfven{tag}.md", res / f"alfven{tag}.png")
     print(f"convergence order {order:.2f}")
     return 0
 

@@ -36,7 +36,7 @@ from cosmo_spmhd.config import load_scene  # noqa: E402
 from ics.shock_tube import TubeState, write_tube_ics  # noqa: E402
 from cosmo_spmhd.io.snapshot import read_snapshot  # noqa: E402
 from cosmo_spmhd.io.statistics import read_statistics  # noqa: E402
-from study import run_scene, run_study, tube_cross_cells  # noqa: E402
+from study import results_tag, run_scene, run_study, tube_cross_cells  # noqa: E402
 
 SCENE = HERE / "brio_wu.toml"
 X0 = 1.0
@@ -211,8 +211,7 @@ def main(argv=None) -> int:
         lambda r: (f"max wave error {max(r['err_h'].values()):.2f} h, oscillation "
                    f"{max(o['ripple'] for o in r['oscillation'].values()):.3f}, R0 {r['R0_mean_final']:.3g}, "
                    f"dE/E {r['dE_rel']:.2e}, wall {r['wall']:.0f} s"), argv=argv)
-    tag = "" if not overrides else "_" + "_".join(o.split("=")[0].split(":")[-1] + o.split("=")[1]
-                                                  for o in overrides)
+    tag = results_tag(overrides)
     if field_width != FIELD_WIDTH:
         tag += f"_field_width{field_width:g}"
     write_report(results, res / f"brio_wu{tag}.md", res / f"brio_wu{tag}.png", load, overrides,

@@ -31,7 +31,7 @@ from cosmo_spmhd.config import load_scene  # noqa: E402
 from cosmo_spmhd.analysis.mhd_fv import evolve_2d  # noqa: E402
 from ics.thin_slab import (ORSZAG_TANG_P, ORSZAG_TANG_RHO, orszag_tang_fields,  # noqa: E402
                            write_orszag_tang_ics)
-from study import energy_budget, run_scene, run_study  # noqa: E402
+from study import energy_budget, results_tag, run_scene, run_study  # noqa: E402
 
 SCENE = HERE / "orszag_tang.toml"
 NPIX = 128
@@ -133,12 +133,13 @@ def write_report(results, path_md: Path, path_png: Path) -> None:
 
 
 def main() -> int:
-    results, res, _, _ = run_study(
+    results, res, _, overrides = run_study(
         "orszag_tang", [32, 64], run_orszag_tang,
         lambda r: (f"R0 {r['R0_final']:.3g} (max {r['R0_max']:.3g}), map L1 {r['map_L1']:.3f}, "
                    f"corr {r['map_corr']:.3f}, symmetry {r['symmetry']:.3g}, "
                    f"dE/E {r['dE_rel']:+.2e}, wall {r['wall']:.0f} s"), default_load="lattice")
-    write_report(results, res / "orszag_tang.md", res / "orszag_tang.png")
+    tag = results_tag(overrides)
+    write_report(results, res / f"orszag_tang{tag}.md", res / f"orszag_tang{tag}.png")
     print(f"wrote {res / 'orszag_tang.md'}")
     return 0
 

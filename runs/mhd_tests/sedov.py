@@ -20,7 +20,7 @@ sys.path.insert(0, str(HERE.parents[1]))
 sys.path.insert(0, str(HERE))
 
 from cosmo_spmhd.analysis.sedov import radial_profile, sedov_solution, shock_radius_from_peak  # noqa: E402
-from study import run_scene, run_study  # noqa: E402
+from study import results_tag, run_scene, run_study  # noqa: E402
 from ics.sedov import write_sedov_ics  # noqa: E402
 
 SCENE = HERE / "sedov.toml"
@@ -78,9 +78,10 @@ def write_report(results: list[dict], path_md: Path, path_png: Path, load: str) 
 
 
 def main() -> int:
-    results, res, load, _ = run_study("sedov", [16, 24], run_sedov,
+    results, res, load, overrides = run_study("sedov", [16, 24], run_sedov,
                                    lambda r: (f"R = {r['R']:.4f} vs {r['R_exact']:.4f} ({r['R_err']:+.3f}), dE/E = {r['dE_rel']:.2e}, wall {r['wall']:.0f} s"))
-    write_report(results, res / "sedov.md", res / "sedov.png", load)
+    tag = results_tag(overrides)
+    write_report(results, res / f"sedov{tag}.md", res / f"sedov{tag}.png", load)
     return 0
 
 

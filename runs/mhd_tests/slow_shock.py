@@ -39,7 +39,7 @@ from cosmo_spmhd.io.snapshot import read_snapshot  # noqa: E402
 from cosmo_spmhd.io.statistics import read_statistics  # noqa: E402
 from cosmo_spmhd.kernels import Kernel  # noqa: E402
 from ics.shock_tube import TubeState, write_tube_ics  # noqa: E402
-from study import run_scene, run_study  # noqa: E402
+from study import results_tag, run_scene, run_study  # noqa: E402
 
 SCENE = HERE / "brio_wu.toml"
 X0 = 1.0
@@ -252,8 +252,7 @@ def main(argv=None) -> int:
         "slow_shock", DEFAULT_N, run_slow_shock,
         lambda r: (f"speed {r['speed']:.4f} (exact {r['s']:.4f}), v_x ahead {r['v_ahead']:+.3f}, "
                    + ", ".join(f"{q} {r['err'][q]:+.3f}" for q in BUDGETS)), argv=argv)
-    tag = "" if not overrides else "_" + "_".join(o.split("=")[0].split(":")[-1] + o.split("=")[1]
-                                                  for o in overrides)
+    tag = results_tag(overrides)
     write_report(results, res / f"slow_shock{tag}.md", res / f"slow_shock{tag}.png", load, overrides)
     print(f"wrote {res / f'slow_shock{tag}.md'}")
     return 0

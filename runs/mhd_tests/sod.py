@@ -37,7 +37,7 @@ from cosmo_spmhd.analysis.riemann import State, riemann_solution  # noqa: E402
 from cosmo_spmhd.analysis.shock_tube import (binned_profile, convergence_order, l1_error,  # noqa: E402
                                              l1_error_volume, profile_l1)
 from cosmo_spmhd.config import load_scene  # noqa: E402
-from study import run_scene, run_study, tube_cross_cells  # noqa: E402
+from study import results_tag, run_scene, run_study, tube_cross_cells  # noqa: E402
 from ics.shock_tube import TubeState, write_tube_ics  # noqa: E402
 
 SCENE = HERE / "sod.toml"
@@ -134,11 +134,12 @@ def write_report(results: list[dict], path_md: Path, path_png: Path, load: str) 
 
 
 def main() -> int:
-    results, res, load, _ = run_study(
+    results, res, load, overrides = run_study(
         "sod", [24, 48, 96], run_sod,
         lambda r: (f"L1(rho) per particle {r['L1_rho']:.4g}, profile {r['L1_profile']:.4g}, smooth "
                    f"{r['L1_smooth']:.4g}, dE/E = {r['dE_rel']:.2e}, wall {r['wall']:.0f} s"))
-    order = write_report(results, res / "sod.md", res / "sod.png", load)
+    tag = results_tag(overrides)
+    order = write_report(results, res / f"sod{tag}.md", res / f"sod{tag}.png", load)
     print(f"profile L1 order {order:.2f}; wrote {res / 'sod.md'}")
     return 0
 

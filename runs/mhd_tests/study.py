@@ -31,6 +31,13 @@ def run_study(name: str, default_n: list[int], run, describe, argv=None,
     return results, results_dir, a.load, a.set
 
 
+def results_tag(overrides) -> str:
+    """Suffix of a results file for scene overrides ("" for none), so that a study run with
+    --set writes beside the committed default-scene results instead of over them:
+    MHD:artificial_resistivity_alpha=0.5 -> "_artificial_resistivity_alpha0.5"."""
+    return "".join("_" + o.split("=")[0].split(":")[-1] + o.split("=")[1] for o in overrides)
+
+
 def run_scene(scene_path: Path, ics: Path, run_dir: Path, overrides=(), log=print):
     """Run a scene on an IC file; returns the finished simulation, its wall time and its
     statistics table."""
