@@ -177,9 +177,10 @@ MHD = Section(
           min=0.0, max=1.0),
         P("volume_weighted_stretching", bool, False,
           "Ours: the stretching term with neighbour volumes m_b/rho_b instead of m_b/rho_a, and "
-          "the Maxwell tension with 1/(rho_a rho_b), its energy-conserving partner. Across a "
-          "density jump the paper's form (eq. 17) changes the magnetic flux 16 % faster than its "
-          "boundary fluxes; this one 2 % (the Brio-Wu slow shock alone, "
+          "the Maxwell tension with 1/(Omega rho_a rho_b), its energy-conserving partner (both "
+          "equal to eq. 17's at uniform density). Across a density jump the paper's form "
+          "(eq. 17) changes the magnetic flux 16 % faster than its boundary fluxes; this one "
+          "3-4 % (the Brio-Wu slow shock alone, "
           "runs/mhd_tests/slow_shock.md). Off by default: the kinematic results and the "
           "committed shock-test results are made with eq. 17. Where MHD:corrected_gradients "
           "applies, its linear-exact stretching replaces either form."),

@@ -162,7 +162,8 @@ def force_pass(kid, gamma, pos, vel, mass, h, rho, omega, u, P, c, B, alpha_visc
             Bby = B[b, 1]
             Bbz = B[b, 2]
             if volume_tension:
-                ta = tb = 1.0 / (rho_a * rho_b)
+                ta = qa * rho_a / rho_b
+                tb = qb * rho_b / rho_a
             else:
                 ta = qa
                 tb = qb

@@ -12,10 +12,10 @@ and the four source terms of d(B/rho)_a/dt (eq. 16):
 
   stretching  -1/(Omega_a rho_a^2) sum_b m_b (v_a - v_b) (B_a . grad_a W_ab(h_a))    (eq. 17,
               with the neighbour mass m_b that the printed equation drops; Price et al. 2018)
-              or, with MHD:volume_weighted_stretching, -1/rho_a sum_b (m_b/rho_b) (v_a - v_b)
-              (B_a . grad_a W_ab(h_a)): summed with m_a over a density jump the first does not
-              telescope to the flux through it (runs/mhd_tests/slow_shock.md), the second does
-              to within the partition of unity
+              or, with MHD:volume_weighted_stretching, -1/(Omega_a rho_a) sum_b (m_b/rho_b)
+              (v_a - v_b) (B_a . grad_a W_ab(h_a)): summed with m_a over a density jump the first
+              does not telescope to the flux through it (runs/mhd_tests/slow_shock.md), the
+              second nearly does; at uniform density the two are the same
   Dedner      -sum_b m_b [psi_a/(Omega_a rho_a^2) grad_a W_ab(h_a)
                           + psi_b/(Omega_b rho_b^2) grad_a W_ab(h_b)]                  (eq. 18)
   Ohmic       eta sum_b m_b (B_a - B_b)/(rho_a rho_b) [F_ab(h_a) + F_ab(h_b)] / r_ab   (eq. 19,
@@ -190,8 +190,8 @@ def induction_pass(kid, gamma, pos, vel, mass, h, rho, omega, B, psi, c_h, psi_h
                 Bg = mb * (Bax * gx + Bay * gy + Baz * gz)
                 if volume_stretch:
                     # Neighbour volume m_b / rho_b; after the common 1 / (Omega_a rho_a^2)
-                    # below the term is (1 / rho_a) sum_b V_b (v_b - v_a)(B_a . grad_a W).
-                    Bg *= om_a * rho_a / rho_b
+                    # below the term is 1/(Omega_a rho_a) sum_b V_b (v_b - v_a)(B_a . grad_a W).
+                    Bg *= rho_a / rho_b
                 sx -= dvx * Bg
                 sy -= dvy * Bg
                 sz -= dvz * Bg
@@ -239,7 +239,8 @@ def induction_pass(kid, gamma, pos, vel, mass, h, rho, omega, B, psi, c_h, psi_h
                 # The same pair function drives the momentum equation in hydro/sphenix.py.
                 qb = 1.0 / (max(omega[b], omega_floor) * rho_b * rho_b)
                 if volume_stretch:
-                    ta = tb = 1.0 / (rho_a * rho_b)
+                    ta = qa * rho_a / rho_b
+                    tb = qb * rho_b / rho_a
                 else:
                     ta = qa
                     tb = qb

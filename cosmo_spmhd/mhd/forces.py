@@ -16,9 +16,12 @@ with beta = B / rho, E_B = sum_a m_a rho_a beta_a^2 / 2 changes as
 dE_B/dt = sum_a m_a (rho_a beta_a . dbeta_a/dt + beta_a^2 drho_a/dt / 2). The SPH continuity
 equation drho_a/dt = 1/Omega_a sum_b m_b v_ab . grad_a W_ab(h_a) fixes the isotropic part
 (weight q). A stretching term dbeta_a/dt = -sum_b w_ab v_ab (B_a . grad_a W_ab(h_a)) then
-makes dE_B/dt = -sum_a m_a v_a . a_a with the tension weight t_a = w_ab / m_b: eq. 17
-(w_ab = m_b q_a) gives t = q, the volume-weighted term of MHD:volume_weighted_stretching
-(w_ab = m_b / (rho_a rho_b)) gives t_a = t_b = 1 / (rho_a rho_b).
+makes dE_B/dt = -sum_a m_a v_a . a_a with the tension weight t_a = w_ab / m_b (and t_b
+from the same pair seen from b): eq. 17 (w_ab = m_b q_a) gives t = q; the volume-weighted
+term of MHD:volume_weighted_stretching (w_ab = m_b / (Omega_a rho_a rho_b)) gives
+t_a = 1 / (Omega_a rho_a rho_b), t_b = 1 / (Omega_b rho_a rho_b), equal to q at uniform
+density. (Without the Omega factors the pair is conjugate too, but at uniform density its
+tension is Omega times eq. 17's: the Alfven wave then ran 2 % slow, order 0.64.)
 
 from which the Borve et al. (2001) monopole correction M_a = -beta_a B_a D_a / mu0
 removes the B (div B) part of the stress force that drives the tensile instability

@@ -20,7 +20,7 @@ def conjugate_volume_run(tmp_path_factory):
 
 def test_slow_shock_speed_and_conservation_with_volume_weighted_stretching(conjugate_volume_run):
     r = conjugate_volume_run
-    # Measured at n = 60: speed +2.0 %, flux +0.016, mass +0.011, x-momentum +0.014.
+    # Measured at n = 60: speed +2.5 %, flux +0.034, mass +0.011, x-momentum +0.016.
     assert abs(r["speed"] - r["s"]) / r["s"] < 0.03
     assert abs(r["err"]["flux Phi_y"]) < 0.05
     assert abs(r["err"]["mass"]) < 0.02 and abs(r["err"]["x-momentum"]) < 0.03
