@@ -161,14 +161,9 @@ def force_pass(kid, gamma, pos, vel, mass, h, rho, omega, u, P, c, B, alpha_visc
             Bbx = B[b, 0]
             Bby = B[b, 1]
             Bbz = B[b, 2]
-            if volume_tension:
-                ta = qa * rho_a / rho_b
-                tb = qb * rho_b / rho_a
-            else:
-                ta = qa
-                tb = qb
-            sx, sy, sz, ds = stress_pair(mb, qa, qb, ta, tb, Fa, Fb, ex, ey, ez, Pa, P[b],
-                                         Bax, Bay, Baz, Bbx, Bby, Bbz, inv_mu0)
+            sx, sy, sz, ds = stress_pair(mb, qa, qb, rho_a, rho_b, volume_tension, Fa, Fb,
+                                         ex, ey, ez, Pa, P[b], Bax, Bay, Baz, Bbx, Bby, Bbz,
+                                         inv_mu0)
             ax += sx
             ay += sy
             az += sz

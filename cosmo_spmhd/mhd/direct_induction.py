@@ -238,14 +238,9 @@ def induction_pass(kid, gamma, pos, vel, mass, h, rho, omega, B, psi, c_h, psi_h
             if keep_terms:
                 # The same pair function drives the momentum equation in hydro/sphenix.py.
                 qb = 1.0 / (max(omega[b], omega_floor) * rho_b * rho_b)
-                if volume_stretch:
-                    ta = qa * rho_a / rho_b
-                    tb = qb * rho_b / rho_a
-                else:
-                    ta = qa
-                    tb = qb
-                ax, ay, az, ds = stress_pair(mb, qa, qb, ta, tb, Fa, Fb, ex, ey, ez, 0.0, 0.0,
-                                             Bax, Bay, Baz, B[b, 0], B[b, 1], B[b, 2], 1.0)
+                ax, ay, az, ds = stress_pair(mb, qa, qb, rho_a, rho_b, volume_stretch, Fa, Fb,
+                                             ex, ey, ez, 0.0, 0.0, Bax, Bay, Baz,
+                                             B[b, 0], B[b, 1], B[b, 2], 1.0)
                 fx += ax
                 fy += ay
                 fz += az

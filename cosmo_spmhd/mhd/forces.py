@@ -34,10 +34,17 @@ import numba as nb
 
 
 @nb.njit(inline="always", cache=True)
-def stress_pair(mb, qa, qb, ta, tb, Fa, Fb, ex, ey, ez, Pa, Pb, Bax, Bay, Baz, Bbx, Bby, Bbz,
-                inv_mu0):
+def stress_pair(mb, qa, qb, rho_a, rho_b, volume_tension, Fa, Fb, ex, ey, ez, Pa, Pb,
+                Bax, Bay, Baz, Bbx, Bby, Bbz, inv_mu0):
     """Acceleration of a from the stress of the pair and the pair's term of D_a; q weights
-    the isotropic part, t the tension and D."""
+    the isotropic part, t the tension and D (t = q, or with ``volume_tension``
+    t_a = q_a rho_a / rho_b, t_b = q_b rho_b / rho_a)."""
+    if volume_tension:
+        ta = qa * rho_a / rho_b
+        tb = qb * rho_b / rho_a
+    else:
+        ta = qa
+        tb = qb
     Ba2 = Bax * Bax + Bay * Bay + Baz * Baz
     Bb2 = Bbx * Bbx + Bby * Bby + Bbz * Bbz
     wa = qa * Fa
