@@ -36,6 +36,7 @@ import numpy as np
 
 from . import __version__
 from .forcing import PrescribedFlow, drift_midpoint, flow_velocity
+from .hydro.density import predict_smoothing_lengths
 from .hydro.none import DensityOnly
 from .kernels import Kernel
 from .mhd.scheme import DirectInduction
@@ -515,6 +516,7 @@ class Simulation:
         with timed("drift"):
             drift_midpoint(self.flow.fid, self.flow.coeffs, s.pos, dt, self.box)
             self.pairs.note_flow_drift(dt, self.flow.gradient_bound())
+            predict_smoothing_lengths(s.h, s.dh_dt, dt)
         st.time += dt
         st.step += 1
         predicted = self._neighbours_and_density(predicted)

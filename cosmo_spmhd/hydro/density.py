@@ -98,3 +98,10 @@ def density_pass(kid, gamma, eta, h_tol, pos, mass, box, offsets, nbr, h, H_limi
         n_iter[i] = it
         n_over += over
     return n_over
+
+
+def predict_smoothing_lengths(h: np.ndarray, dh_dt: np.ndarray, dt: float) -> None:
+    """Drift h with the continuity equation, dh/dt = (h / 3) div v, as SWIFT does in its
+    drift. A guess for the Newton iteration only: it converges to the same tolerance from
+    here, more often at the first evaluation. The exponent is capped: a guess, never a jump."""
+    h *= np.exp(np.clip(dh_dt * dt / h, -0.25, 0.25))

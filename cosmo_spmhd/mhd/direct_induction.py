@@ -71,7 +71,7 @@ def _inverse_sym3(c00, c01, c02, c11, c12, c22):
 @nb.njit(parallel=True, cache=True, fastmath=PAIR_LOOP_FASTMATH)
 def induction_pass(kid, gamma, pos, vel, mass, h, rho, omega, B, psi, c_h, psi_hat, box,
                    offsets, nbr, eta, alpha_B, sigma_h, sigma_divv, sigma_p, corrected,
-                   dBr_dt, dpsi_hat_dt, divB, curlB, divv, grad1, v_sig,
+                   dBr_dt, dpsi_hat_dt, divB, curlB, divv, dh_dt, grad1, v_sig,
                    t_str, t_ded, t_ohm, t_ar, mu0, f_mag, lapB, omega_floor,
                    normalised_laplacian, volume_stretch=False):
     """One gather pass; the t_* term arrays, f_mag and lapB are written only when they
@@ -91,6 +91,9 @@ def induction_pass(kid, gamma, pos, vel, mass, h, rho, omega, B, psi, c_h, psi_h
     safely (condition number above 1e3) the particle falls back to the standard form.
     The Dedner grad psi keeps the symmetric form: a linear-exact grad psi (not conjugate
     to the divergence) made cleaning unstable within two time units (measured).
+
+    ``dh_dt`` receives the smoothing-length rate of the continuity equation, the guess of
+    the next density pass (``hydro.density.predict_smoothing_lengths``).
 
     Runs over the rows of the pair list (a rank's owned particles); the per-particle
     inputs read at b (pos, vel, mass, h, rho, omega, B, psi) also hold the ghosts.
@@ -268,6 +271,9 @@ def induction_pass(kid, gamma, pos, vel, mass, h, rho, omega, B, psi, c_h, psi_h
         inv = 1.0 / (om_a * rho_a)
         divB[a] = div_b * inv
         divv[a] = div_v * inv
+        # The difference-form div v, not the corrected one: it is the rate at which the
+        # density sum changes (Omega rho div v), so it predicts the next h (dh/dt = h div v/3).
+        dh_dt[a] = h[a] * divv[a] / 3.0
         curlB[a, 0] = cx * inv
         curlB[a, 1] = cy * inv
         curlB[a, 2] = cz * inv

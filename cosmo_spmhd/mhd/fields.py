@@ -32,6 +32,8 @@ DIRECT_INDUCTION_FIELDS = (
               "SPH curl of B, difference form", output_dtype="f4"),
     FieldSpec("divv", "f8", 1, (0, 0, -1, 0, 0), -2.0, "VelocityDivergences",
               "SPH divergence of the velocity, difference form", output_dtype="f4"),
+    FieldSpec("dh_dt", "f8", 1, (0, 1, -1, 0, 0), -1.0, None,
+              "Smoothing-length rate h div v / 3 of the last induction pass (guess of the next h)"),
     FieldSpec("psi", "f8", 1, (1, 0, -3, -1, 0), -3.0, None,
               "Dedner scalar psi = c_h psi_hat of the step being computed (read at neighbours)"),
     FieldSpec("c_h", "f8", 1, (0, 1, -1, 0, 0), -1.0, "CleaningSpeeds",

@@ -103,7 +103,7 @@ class DirectInduction:
                        store.omega, store.B, store.psi, store.c_h, psi_hat, box, pairs.offsets,
                        pairs.nbr, self.eta, self.alpha_B, self.sigma_h, self.sigma_divv,
                        self.sigma_p, self.corrected_gradients, store.dB_over_rho_dt, store.dpsi_hat_dt, store.divB,
-                       store.curlB, store.divv, store.grad1, store.v_sig, *terms, self.mu0, *extra,
+                       store.curlB, store.divv, store.dh_dt, store.grad1, store.v_sig, *terms, self.mu0, *extra,
                        self.omega_floor, self.normalised_laplacian, self.volume_weighted_stretching)
 
     def timestep_candidates(self, store: ParticleStore, cfl: float) -> dict[str, np.ndarray]:

@@ -18,6 +18,7 @@ from __future__ import annotations
 import math
 from fractions import Fraction
 
+import numba as nb
 import numpy as np
 
 _HALF = float(2 ** 26)
@@ -28,11 +29,7 @@ MAX_TERMS = 2 ** 26
 
 def exponent_range(columns: np.ndarray) -> tuple[int, int]:
     """Smallest and largest frexp exponent of the finite nonzero terms ((0, -1) if none)."""
-    x = columns[np.isfinite(columns) & (columns != 0.0)]
-    if x.size == 0:
-        return 0, -1
-    _, e = np.frexp(x)
-    return int(e.min()), int(e.max())
+    return _exponent_range(_as_columns(columns))
 
 
 def binned(columns: np.ndarray, e_lo: int, e_hi: int) -> np.ndarray:
@@ -41,31 +38,56 @@ def binned(columns: np.ndarray, e_lo: int, e_hi: int) -> np.ndarray:
     Returns an array (k, 2, nbin + 1): [:, 0] the hi halves, [:, 1] the lo halves, by
     exponent; the last slot of [:, 0] is the plain sum of the non-finite terms.
     """
-    columns = np.asarray(columns, dtype=np.float64)
-    if columns.ndim == 1:
-        columns = columns[:, None]
+    columns = _as_columns(columns)
     n, k = columns.shape
     if n > MAX_TERMS:
         raise ValueError(f"exact sum of {n} terms per rank: at most {MAX_TERMS} are exact")
     nbin = max(e_hi - e_lo + 1, 0)
     out = np.zeros((k, 2, nbin + 1))
-    for c in range(k):
-        x = columns[:, c]
-        finite = np.isfinite(x)
-        if not finite.all():
-            with np.errstate(invalid="ignore"):  # inf - inf is nan, as it should be
-                out[c, 0, nbin] = x[~finite].sum()
-        x = x[finite & (x != 0.0)]
-        if x.size == 0:
-            continue
-        m, e = np.frexp(x)
-        M = np.ldexp(m, _MANTISSA)
-        hi = np.floor(M / _HALF)
-        lo = M - hi * _HALF
-        idx = e - e_lo
-        out[c, 0, :nbin] = np.bincount(idx, weights=hi, minlength=nbin)
-        out[c, 1, :nbin] = np.bincount(idx, weights=lo, minlength=nbin)
+    _bin_terms(columns, e_lo, nbin, out)
     return out
+
+
+def _as_columns(columns) -> np.ndarray:
+    columns = np.asarray(columns, dtype=np.float64)
+    return columns[:, None] if columns.ndim == 1 else columns
+
+
+# One compiled pass per call: the statistics sum a dozen columns at every output, and the
+# array form (frexp, ldexp, floor and two bincounts per column) cost a quarter of a 32^3
+# step per output. Bin sums are exact integers, so the loop order does not matter.
+@nb.njit(cache=True)
+def _exponent_range(columns):
+    lo = 1 << 30
+    hi = -(1 << 30)
+    n, k = columns.shape
+    for i in range(n):
+        for c in range(k):
+            x = columns[i, c]
+            if x != 0.0 and np.isfinite(x):
+                e = math.frexp(x)[1]
+                lo = min(lo, e)
+                hi = max(hi, e)
+    if hi < lo:
+        return 0, -1
+    return lo, hi
+
+
+@nb.njit(cache=True)
+def _bin_terms(columns, e_lo, nbin, out):
+    n, k = columns.shape
+    scale = 2.0 ** _MANTISSA
+    for i in range(n):
+        for c in range(k):
+            x = columns[i, c]
+            if not np.isfinite(x):
+                out[c, 0, nbin] += x  # inf - inf is nan, as it should be
+            elif x != 0.0:
+                m, e = math.frexp(x)
+                M = m * scale
+                hi = math.floor(M / _HALF)
+                out[c, 0, e - e_lo] += hi
+                out[c, 1, e - e_lo] += M - hi * _HALF
 
 
 def from_bins(bins: np.ndarray, e_lo: int) -> np.ndarray:
