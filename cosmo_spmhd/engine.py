@@ -339,10 +339,16 @@ class Simulation:
             return
         B_eq = equipartition_field(self.flow.v_rms(), ic.density, self.mhd.mu0)
         v = self.domain.view(s, ("pos", "mass", "rho", "h", "ids"))
+        mode = None
+        if ic.magnetic_field == "abc_eigenmode":
+            from .analysis.reference import abc_leading_mode
+
+            A, B_, C = (float(c) for c in self.flow.coeffs[:3])
+            mode = abc_leading_mode(self.mhd.eta, A, B_, C)[:2]
         B = make_magnetic_field(ic.magnetic_field, v.pos, v.mass, v.rho, v.h, self.pairs,
                                 self.kernel, self.box, k=ic.beltrami_k,
                                 B_rms_target=ic.B_rms_over_B_eq * B_eq, seed=ic.seed,
-                                n_own=s.n, ids=v.ids, comm=self.comm)
+                                n_own=s.n, ids=v.ids, comm=self.comm, mode=mode)
         self.mhd.set_initial_field(s, B)
 
     def _prepare(self, first: bool) -> None:

@@ -24,6 +24,9 @@ Kinds (``make_magnetic_field``):
 * ``random_potential_no_bulk``: the same with the volume-averaged B subtracted
   ("random ICs without bulk MF");
 * ``random_field``: random B vectors, a deliberate monopole (section 3.5);
+* ``abc_eigenmode``: the leading eigenmode of the ABC flow at the run's resistivity, from
+  the Fourier-Galerkin reference (``analysis.reference.abc_leading_mode``), sampled at the
+  particles: a seed without transient, for measuring the numerical growth-rate error;
 * ``none``: B = 0.
 
 SPH curl, eq. 26: B_a = sum_b m_b / rho_b (A_a - A_b) x grad_a W_ab(h_a), with
@@ -50,7 +53,8 @@ from cosmo_spmhd.neighbours import min_image
 
 from .lattice import _box3
 
-KINDS = ("beltrami", "random_potential", "random_potential_no_bulk", "random_field", "none")
+KINDS = ("beltrami", "random_potential", "random_potential_no_bulk", "random_field", "abc_eigenmode",
+         "none")
 
 
 def _kernel(kernel) -> Kernel:
@@ -203,6 +207,48 @@ def random_potential_field(pos, mass, rho, h, pairs, kernel, box, seed: int,
     return B
 
 
+@nb.njit(parallel=True, cache=True)
+def _fourier_sum(pos, kf, lattice, b_re, b_im, nmax, out):
+    n = pos.shape[0]
+    m = lattice.shape[0]
+    for a in nb.prange(n):
+        # Per-axis phases exp(i j kf x) for j = -nmax..nmax, then products per mode.
+        cr = np.empty((3, 2 * nmax + 1))
+        ci = np.empty((3, 2 * nmax + 1))
+        for d in range(3):
+            for j in range(-nmax, nmax + 1):
+                ph = j * kf * pos[a, d]
+                cr[d, j + nmax] = math.cos(ph)
+                ci[d, j + nmax] = math.sin(ph)
+        bx = by = bz = 0.0
+        for q in range(m):
+            i0 = lattice[q, 0] + nmax
+            i1 = lattice[q, 1] + nmax
+            i2 = lattice[q, 2] + nmax
+            xr = cr[0, i0] * cr[1, i1] - ci[0, i0] * ci[1, i1]
+            xi = cr[0, i0] * ci[1, i1] + ci[0, i0] * cr[1, i1]
+            er = xr * cr[2, i2] - xi * ci[2, i2]
+            ei = xr * ci[2, i2] + xi * cr[2, i2]
+            bx += b_re[q, 0] * er - b_im[q, 0] * ei
+            by += b_re[q, 1] * er - b_im[q, 1] * ei
+            bz += b_re[q, 2] * er - b_im[q, 2] * ei
+        out[a, 0] = bx
+        out[a, 1] = by
+        out[a, 2] = bz
+
+
+def fourier_field(pos: np.ndarray, lattice: np.ndarray, b: np.ndarray, box) -> np.ndarray:
+    """B(x) = Re sum_k b_k exp(i k . x) at the particles, k = 2 pi lattice / box (cubic)."""
+    L = float(_box3(box)[0])
+    lattice = np.ascontiguousarray(lattice, dtype=np.int64)
+    b = np.asarray(b, dtype=complex)
+    out = np.empty((pos.shape[0], 3))
+    _fourier_sum(np.ascontiguousarray(pos, dtype=np.float64), 2.0 * math.pi / L, lattice,
+                 np.ascontiguousarray(b.real), np.ascontiguousarray(b.imag),
+                 int(np.abs(lattice).max()), out)
+    return out
+
+
 def _check_periodic_k(k: float, box) -> None:
     b = _box3(box)
     waves = k * b / (2.0 * math.pi)
@@ -214,10 +260,11 @@ def _check_periodic_k(k: float, box) -> None:
 
 def make_magnetic_field(kind: str, pos, mass, rho, h, pairs, kernel, box, *, k: float = 1.0,
                         B_rms_target: float, seed: int = 1, n_own: int | None = None,
-                        ids=None, comm=None) -> np.ndarray:
+                        ids=None, comm=None, mode=None) -> np.ndarray:
     """The initial B of one of ``KINDS``, normalised to a volume-weighted rms of B_rms_target.
 
-    ``h`` and ``pairs`` (and ``kernel``) are only used by the random-potential kinds.
+    ``h`` and ``pairs`` (and ``kernel``) are only used by the random-potential kinds;
+    ``mode`` = (lattice, b) is the Fourier mode of ``abc_eigenmode`` (``fourier_field``).
     ``k`` is the Beltrami wavenumber in inverse length units (paper: k = 2 pi / L);
     it must fit the periodic box. Returns B for the first ``n_own`` rows (default all);
     the rows after them (ghosts) are read as neighbours only. With ``ids`` random values
@@ -239,6 +286,10 @@ def make_magnetic_field(kind: str, pos, mass, rho, h, pairs, kernel, box, *, k: 
     if kind == "beltrami":
         _check_periodic_k(k, box)
         B = beltrami(pos[:n], k, 1.0)
+    elif kind == "abc_eigenmode":
+        if mode is None:
+            raise ValueError("magnetic field kind 'abc_eigenmode' needs its mode (lattice, b)")
+        B = fourier_field(pos[:n], mode[0], mode[1], box)
     elif kind == "random_field":
         B = random_field(pos[:n], seed, ids=None if ids is None else ids[:n], n_total=n_total)
     else:

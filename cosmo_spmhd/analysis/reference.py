@@ -994,6 +994,39 @@ def abc_eigenvalues(eta, A=1 / SQRT3, B=1 / SQRT3, C=1 / SQRT3, nmax=None,
     return np.array(lam)
 
 
+@functools.lru_cache(maxsize=16)
+@_blas_limited
+def abc_leading_mode(eta, A=1 / SQRT3, B=1 / SQRT3, C=1 / SQRT3, nmax=None):
+    """The leading zero-mean eigenmode of the ABC induction operator (box 2 pi, k0 = 1).
+
+    Returns (lattice, b, lam): integer wavevectors (M, 3), complex Fourier coefficients
+    b (M, 3) of the field, B(x) = Re sum_k b_k exp(i k . x), with sum |b_k|^2 = 1, and the
+    eigenvalue. The mode is the eigenvector of the full (unreduced) operator at the
+    leading eigenvalue of ``abc_eigenvalues``, found by shift-invert at that value; for an
+    oscillatory mode the real field is Re of the complex one, whose B_rms then oscillates
+    at twice the frequency. A seed that is the exact mode has no transient, so a run
+    started from it measures the numerical growth-rate error from its first time units
+    (runs/abc_flow/eigenmode_error.py).
+    """
+    urms = math.sqrt(A * A + B * B + C * C)
+    nmax = abc_default_nmax(urms / eta) if nmax is None else int(nmax)
+    lam = complex(abc_eigenvalues(eta, A=A, B=B, C=C, nmax=nmax, n_modes=2)[0])
+    if lam.imag < 0.0:
+        lam = lam.conjugate()
+    lattice = _abc_lattice(nmax, "sphere")
+    mat = abc_operator(eta, A, B, C, nmax=nmax, truncation="sphere").tocsc().astype(complex)
+    mu, vec = scipy.sparse.linalg.eigs(mat, k=1, sigma=lam, tol=1e-12)
+    if abs(mu[0] - lam) > 1e-8 * max(1.0, abs(lam)):
+        raise RuntimeError(f"ABC eigenmode at eta = {eta}: found {mu[0]}, expected {lam}")
+    e1, e2 = _solenoidal_basis(lattice.astype(float))
+    v = vec[:, 0]
+    b = v[0::2, None] * e1 + v[1::2, None] * e2
+    b /= math.sqrt(float((np.abs(b) ** 2).sum()))
+    for arr in (lattice, b):
+        arr.setflags(write=False)
+    return lattice, b, lam
+
+
 def abc_growth_rate_and_frequency(eta, **kw):
     """(gamma, omega) of the leading zero-mean ABC mode, omega >= 0."""
     lam = abc_eigenvalues(eta, n_modes=kw.pop("n_modes", 2), **kw)[0]

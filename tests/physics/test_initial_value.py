@@ -83,3 +83,38 @@ def test_initial_energy_rate_matches_the_induction_equation_on_a_grid():
     rhs = curl(np.cross(v, B)) + eta * lap
     want = 2.0 * float(np.mean(np.sum(B * rhs, axis=-1)))
     assert abs(rate0 - want) < 5e-3 * max(abs(want), 0.1), (rate0, want)
+
+
+def test_abc_eigenmode_seed_is_an_eigenfield_of_the_induction_equation():
+    """The sampled eigenmode (ics.magnetic.fourier_field of analysis.reference.abc_leading_mode)
+    against curl(v x B) + eta Lap B evaluated by FFT on a 32^3 grid, which is exact for these
+    band-limited fields (|k| <= 12, v x B <= 13 < 16): with f = f_r + i f_i the eigenfunction,
+    the operator maps f_r to gamma f_r - omega f_i inside the Galerkin truncation |k| <= 12."""
+    from cosmo_spmhd.analysis.reference import abc_leading_mode
+    from ics.magnetic import fourier_field
+
+    eta, a = 0.05, 1.0 / SQRT3
+    lattice, b, lam = abc_leading_mode(eta)
+    assert abs(np.einsum("ij,ij->i", b, lattice).max()) < 1e-12  # solenoidal
+    n = 32
+    pos = cubic_lattice(n, L) - 0.5 * L / n  # grid points j L / n
+    fr = fourier_field(pos, lattice, b, L).reshape(n, n, n, 3)
+    fi = fourier_field(pos, lattice, -1j * b, L).reshape(n, n, n, 3)
+    x = np.arange(n) * L / n
+    assert np.allclose(pos.reshape(n, n, n, 3)[:, 0, 0, 0], x)
+    X, Y, Z = np.meshgrid(x, x, x, indexing="ij")
+    v = np.stack([a * np.sin(Z) + a * np.cos(Y), a * np.sin(X) + a * np.cos(Z),
+                  a * np.sin(Y) + a * np.cos(X)], axis=-1)
+    k1 = np.fft.fftfreq(n, 1.0 / n)
+    K = np.stack(np.meshgrid(k1, k1, k1, indexing="ij"), axis=-1)
+    K2 = (K ** 2).sum(-1)
+
+    def spectral(F):
+        return np.stack([np.fft.fftn(F[..., i]) for i in range(3)], axis=-1)
+
+    E = spectral(np.cross(v, fr))
+    rhs = 1j * np.cross(K, E) - eta * K2[..., None] * spectral(fr)
+    want = spectral(lam.real * fr - lam.imag * fi)
+    inside = K2 <= 144.0
+    res = np.abs(rhs - want)[inside].max() / np.abs(want).max()
+    assert res < 1e-8, res

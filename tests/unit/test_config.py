@@ -284,6 +284,20 @@ def test_file_load_requires_file_name():
     assert s["InitialConditions"].file_name == "ics.hdf5"
 
 
+def test_abc_eigenmode_seed_requires_the_abc_flow():
+    seed = "[InitialConditions]\nmagnetic_field = 'abc_eigenmode'\n"
+    issue = only_issue(errors_of(MINIMAL + seed), "check")
+    assert (issue.section, issue.key) == ("InitialConditions", "magnetic_field")
+    assert_names(str(issue), "magnetic_field = 'abc_eigenmode'", "PrescribedVelocity:flow = 'abc'")
+    abc = "[PrescribedVelocity]\nflow = 'abc'\n"
+    issue = only_issue(errors_of(MINIMAL + abc + seed + "box_size = 1.0\n"), "check")
+    assert_names(str(issue), "box_size = 2 pi")
+    issue = only_issue(errors_of(MINIMAL + abc + seed + "[MHD]\nresistive_eta = 0.0\n"), "check")
+    assert (issue.section, issue.key) == ("MHD", "resistive_eta")
+    s = load_scene_text(MINIMAL + abc + seed + "[MHD]\nresistive_eta = 0.05\n")
+    assert s["InitialConditions"].magnetic_field == "abc_eigenmode"
+
+
 def test_time_end_after_time_begin():
     err = errors_of("[TimeIntegration]\ntime_begin = 3.0\ntime_end = 2.0\n")
     issue = only_issue(err, "check")
