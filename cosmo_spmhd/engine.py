@@ -61,6 +61,10 @@ class PassTimers(dict):
             self[name] = self.get(name, 0.0) + time.perf_counter() - t0
 
 
+# Largest growth of the magnetic energy in one step before a run is stopped as unstable.
+RUNAWAY_GROWTH = 4.0
+
+
 class SimulationError(RuntimeError):
     """A run stopped on a non-finite value or a runaway time step."""
 
@@ -142,6 +146,7 @@ class Simulation:
         self.time_end = ti.time_end if self.cosmology is None else self.cosmology.time_end
         self.dt_max = ti.dt_max
         self.dt_min = ti.dt_min
+        self._magnetic_energy = None  # of the last checked step (runaway check)
         self.max_steps = ti.max_steps
         ic = scene["InitialConditions"]
         self.box = np.full(3, float(ic.box_size))
@@ -639,6 +644,33 @@ class Simulation:
         message = self._first_of_ranks(found)
         if message:
             raise SimulationError(message)
+        if self.has_gas:
+            self._check_runaway()
+
+    def _check_runaway(self) -> None:
+        """Raise, on every rank together, if the magnetic energy grew by more than
+        RUNAWAY_GROWTH in one step. A step that respects its criteria changes it by a few
+        per cent (dt |grad v| ~ 0.1 bounds stretching and compression); a factor of four is
+        an unstable integration, whose field would otherwise stay finite for a long while
+        (a 48^3 ABC run reached B_rms = 3e11 before its values overflowed)."""
+        s = self.store
+        q = s.B_over_rho
+        e = self.comm.sum(float(np.einsum("a,ai,ai->", s.mass * s.rho, q, q)))
+        previous, self._magnetic_energy = self._magnetic_energy, e
+        if previous is None or previous <= 0.0 or e <= RUNAWAY_GROWTH * previous:
+            return
+        B2 = np.einsum("ai,ai->a", s.B, s.B)
+        i = int(np.argmax(B2)) if s.n else -1
+        local = (float(B2[i]) if i >= 0 else -1.0, self.comm.rank)
+        top = max(self.comm.gather(local))
+        where = (f"; largest |B| at particle id {int(s.ids[i])}: {self._describe(i)}, "
+                 f"its diffusion-rate bound x dt = {s.diff_rate[i] * self.state.dt:.3g}"
+                 if top == local and i >= 0 else "")
+        raise SimulationError(
+            f"magnetic energy grew by a factor {e / previous:.3g} in one step (limit "
+            f"{RUNAWAY_GROWTH:g}) at step {self.state.step}, t = {self.state.time:.6g}, "
+            f"dt = {self.state.dt:.3e} ({self.state.criterion}): the integration is unstable"
+            + self._first_of_ranks(where))
 
     def _describe(self, i: int) -> str:
         return _describe_row(self.store, i, _GAS_DESCRIBED)

@@ -169,7 +169,7 @@ MHD = Section(
         P("artificial_resistivity_alpha", float, 0.0,
           "Ours: artificial resistivity alpha_B, off by default (SWIFT's direct induction has a similar MHD:artificial_diffusion).",
           min=0.0),
-        P("diffusion_CFL", float, 0.1, "Ours: resistive time-step factor, dt <= diffusion_CFL * h^2 / eta.",
+        P("diffusion_CFL", float, 0.1, "Ours: resistive time-step factor, dt <= diffusion_CFL * h^2 / eta; the step also stays below 0.9 / (a bound on the diffusion operator's largest rate), which clumped particles need.",
           min=0.0, max=1.0, min_exclusive=True),
         P("grad_h_floor", float, 0.5,
           "Ours: lower bound applied to the grad-h factor Omega inside the induction pass; 0 leaves "

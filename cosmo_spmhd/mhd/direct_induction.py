@@ -71,7 +71,7 @@ def _inverse_sym3(c00, c01, c02, c11, c12, c22):
 @nb.njit(parallel=True, cache=True, fastmath=PAIR_LOOP_FASTMATH)
 def induction_pass(kid, gamma, pos, vel, mass, h, rho, omega, B, psi, c_h, psi_hat, box,
                    offsets, nbr, eta, alpha_B, sigma_h, sigma_divv, sigma_p, corrected,
-                   dBr_dt, dpsi_hat_dt, divB, curlB, divv, dh_dt, grad1, v_sig,
+                   dBr_dt, dpsi_hat_dt, divB, curlB, divv, dh_dt, grad1, v_sig, diff_rate,
                    t_str, t_ded, t_ohm, t_ar, mu0, f_mag, lapB, omega_floor,
                    normalised_laplacian, volume_stretch=False):
     """One gather pass; the t_* term arrays, f_mag and lapB are written only when they
@@ -91,6 +91,13 @@ def induction_pass(kid, gamma, pos, vel, mass, h, rho, omega, B, psi, c_h, psi_h
     safely (condition number above 1e3) the particle falls back to the standard form.
     The Dedner grad psi keeps the symmetric form: a linear-exact grad psi (not conjugate
     to the divergence) made cleaning unstable within two time units (measured).
+
+    ``diff_rate`` receives a bound on the largest decay rate of the explicit diffusion
+    operators (Ohmic and artificial resistivity) that the particle's row can contribute:
+    the Gershgorin row sum |A_aa| + sum_b |A_ab| of their matrix acting on B/rho. Every
+    eigenvalue of the operator is at most its largest row sum, so a step dt below
+    0.9 / max(diff_rate) keeps the kick-drift-kick stable (it needs dt |lambda| < 1,
+    docs/equations.md) on any particle arrangement; h^2 / eta alone does not.
 
     ``dh_dt`` receives the smoothing-length rate of the continuity equation, the guess of
     the next density pass (``hydro.density.predict_smoothing_lengths``).
@@ -151,6 +158,8 @@ def induction_pass(kid, gamma, pos, vel, mass, h, rho, omega, B, psi, c_h, psi_h
         ly = 0.0
         lz = 0.0
         m2 = 0.0
+        row_ohm = 0.0
+        row_ar = 0.0
         for k in range(offsets[a], offsets[a + 1]):
             b = nbr[k]
             # r_ab = r_a - r_b, the direction grad_a W_ab points along (times F < 0).
@@ -254,6 +263,9 @@ def induction_pass(kid, gamma, pos, vel, mass, h, rho, omega, B, psi, c_h, psi_h
                 ly += wl * dBy
                 lz += wl * dBz
                 m2 -= 0.5 * wl * r2
+                # Row a of the operator on B/rho: -|wl| on a's own B/rho, |wl| rho_b / rho_a
+                # on b's (times eta and the normalisation after the loop).
+                row_ohm -= wl * (1.0 + rho_b / rho_a)
             if alpha_B != 0.0:
                 crx = dvy * ez - dvz * ey
                 cry = dvz * ex - dvx * ez
@@ -264,6 +276,7 @@ def induction_pass(kid, gamma, pos, vel, mass, h, rho, omega, B, psi, c_h, psi_h
                 arx += wa * dBx
                 ary += wa * dBy
                 arz += wa * dBz
+                row_ar -= wa * (rho_a + rho_b)
             mu = dvx * ex + dvy * ey + dvz * ez
             vsig_ab = ca + c_h[b] - (BETA_SIGNAL * mu if mu < 0.0 else 0.0)
             if vsig_ab > vs:
@@ -315,6 +328,7 @@ def induction_pass(kid, gamma, pos, vel, mass, h, rho, omega, B, psi, c_h, psi_h
         sx *= inv2
         sy *= inv2
         sz *= inv2
+        nrm = 1.0
         if normalised_laplacian and m2 > 0.0:
             # The Brookshaw sum of r^2/2 about the particle is 3 in the continuum; dividing by
             # its particle value restores the Laplacian's normalisation when the neighbour
@@ -323,6 +337,7 @@ def induction_pass(kid, gamma, pos, vel, mass, h, rho, omega, B, psi, c_h, psi_h
             lx *= nrm
             ly *= nrm
             lz *= nrm
+        diff_rate[a] = eta * nrm * row_ohm + row_ar
         ox = eta * lx / rho_a
         oy = eta * ly / rho_a
         oz = eta * lz / rho_a

@@ -34,6 +34,9 @@ DIRECT_INDUCTION_FIELDS = (
               "SPH divergence of the velocity, difference form", output_dtype="f4"),
     FieldSpec("dh_dt", "f8", 1, (0, 1, -1, 0, 0), -1.0, None,
               "Smoothing-length rate h div v / 3 of the last induction pass (guess of the next h)"),
+    FieldSpec("diff_rate", "f8", 1, (0, 0, -1, 0, 0), -2.0, None,
+              "Bound on the decay rate of the explicit diffusion (Ohmic, artificial "
+              "resistivity) in the particle's row: the resistive time step's stability limit"),
     FieldSpec("psi", "f8", 1, (1, 0, -3, -1, 0), -3.0, None,
               "Dedner scalar psi = c_h psi_hat of the step being computed (read at neighbours)"),
     FieldSpec("c_h", "f8", 1, (0, 1, -1, 0, 0), -1.0, "CleaningSpeeds",

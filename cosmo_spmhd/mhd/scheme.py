@@ -17,6 +17,8 @@ from .fields import DIRECT_INDUCTION_FIELDS, INDUCTION_TERM_FIELDS
 from .metrics import METRIC_FIELDS
 
 _EMPTY3 = np.zeros((0, 3))
+# dt max|lambda| the resistive criterion allows (the kick-drift-kick needs it below 1).
+DIFFUSION_STABILITY = 0.9
 
 
 @dataclass(frozen=True)
@@ -103,15 +105,24 @@ class DirectInduction:
                        store.omega, store.B, store.psi, store.c_h, psi_hat, box, pairs.offsets,
                        pairs.nbr, self.eta, self.alpha_B, self.sigma_h, self.sigma_divv,
                        self.sigma_p, self.corrected_gradients, store.dB_over_rho_dt, store.dpsi_hat_dt, store.divB,
-                       store.curlB, store.divv, store.dh_dt, store.grad1, store.v_sig, *terms, self.mu0, *extra,
+                       store.curlB, store.divv, store.dh_dt, store.grad1, store.v_sig,
+                       store.diff_rate, *terms, self.mu0, *extra,
                        self.omega_floor, self.normalised_laplacian, self.volume_weighted_stretching)
 
     def timestep_candidates(self, store: ParticleStore, cfl: float) -> dict[str, np.ndarray]:
         """Per-particle limits beyond the CFL one: Ohmic diffusion and Dedner damping/waves."""
         h = store.h
         out = {}
-        if self.eta > 0.0:
-            out["resistive"] = self.diffusion_cfl * h * h / self.eta
+        if self.eta > 0.0 or self.alpha_B > 0.0:
+            # The explicit diffusion is stable for dt |lambda| < 1; diff_rate bounds |lambda|
+            # row by row. h^2 / eta alone let a clump of particles (a chaotic prescribed flow
+            # gathers them: 7 within 0.13 h of each other at 48^3, ABC, t = 62) reach
+            # dt |lambda| = 1.19 and blow the field up by 1e15 in five time units.
+            limit = np.full(h.shape, np.inf)
+            np.divide(DIFFUSION_STABILITY, store.diff_rate, out=limit, where=store.diff_rate > 0.0)
+            if self.eta > 0.0:
+                np.minimum(limit, self.diffusion_cfl * h * h / self.eta, out=limit)
+            out["resistive"] = limit
         if self.sigma_h > 0.0:
             # Dedner waves travel at sqrt(sigma_h) c_h; same Courant form as the CFL limit.
             out["cleaning"] = cfl * self.kernel.gamma * h / (math.sqrt(self.sigma_h) * store.c_h)

@@ -132,3 +132,46 @@ def test_normalised_laplacian_flux_error_is_below_that_of_stretching():
     ohm = flux_error("ohm", "ohm")
     assert 1e-5 < ohm < 1e-2
     assert flux_error("ohm", "str") < flux_error("str", "str")
+
+
+def _diffusion_matrix(load, eta, normalised):
+    """The Ohmic operator on B_x/rho, column by column from the pass itself."""
+    n = load.pos.shape[0]
+    A = np.empty((n, n))
+    zero = np.zeros((n, 3))
+    for j in range(n):
+        B = np.zeros((n, 3))
+        B[j, 0] = load.rho[j]  # unit B/rho at particle j
+        r = induction_rates(load, B, zero, eta=eta, sigma_h=0.0, sigma_p=0.0,
+                            normalised_laplacian=normalised)
+        A[:, j] = r["dBr_dt"][:, 0]
+    return A, r["diff_rate"]
+
+
+@pytest.mark.parametrize("normalised", [False, True])
+def test_resistive_step_keeps_a_particle_clump_stable(normalised):
+    """A chaotic prescribed flow gathers particles into clumps whose Laplacian is far
+    stiffer than eta / h^2 says. The kick-drift-kick is stable for dt |lambda| < 1
+    (docs/equations.md); the pass's row bound diff_rate must hold every eigenvalue, and
+    the resistive criterion built on it must keep dt |lambda| below 1 where h^2 / eta
+    alone does not (with the normalised Laplacian: dt |lambda| = 1.14 on this clump; the
+    plain form sits at 0.96, marginal)."""
+    from cosmo_spmhd.mhd.scheme import DIFFUSION_STABILITY
+
+    n = 9
+    eta = 1.0
+    pos = cubic_lattice(n, L) + np.random.default_rng(3).uniform(-0.05, 0.05, (n ** 3, 3))
+    centre = pos[364].copy()
+    d = pos - centre
+    d -= L * np.round(d / L)
+    near = np.argsort(np.linalg.norm(d, axis=1))[1:7]
+    pos[near] = centre + 0.12 * d[near]  # six neighbours squeezed to 0.12 of the spacing
+    load = prepare_load(pos % L, L)
+    A, diff_rate = _diffusion_matrix(load, eta, normalised)
+    lam = np.abs(np.linalg.eigvals(A)).max()
+    assert lam <= diff_rate.max() * (1 + 1e-12)
+    dt_old = (0.1 * load.h ** 2 / eta).min()
+    dt_new = min(dt_old, (DIFFUSION_STABILITY / diff_rate).min())
+    if normalised:
+        assert dt_old * lam > 1.0, dt_old * lam
+    assert dt_new * lam < DIFFUSION_STABILITY

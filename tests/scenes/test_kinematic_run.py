@@ -114,6 +114,19 @@ def test_runaway_step_stops_with_a_diagnostic(tmp_path):
                    log=lambda *a: None).run()
 
 
+def test_unstable_integration_stops_on_the_magnetic_energy_runaway(tmp_path, monkeypatch):
+    """With the diffusion stability limit lifted (z = dt lambda ~ 7 on this lattice) the
+    Ohmic term's shortest mode grows tenfold per step from round-off while every value
+    stays finite; the run must stop, naming the step and a particle."""
+    from cosmo_spmhd.mhd import scheme as mhd_scheme
+
+    monkeypatch.setattr(mhd_scheme, "DIFFUSION_STABILITY", 100.0)
+    with pytest.raises(SimulationError, match=r"magnetic energy grew by a factor .* at step "
+                                              r"\d+.*particle id \d+"):
+        Simulation(scene(eta=10.0, t_end=5.0, snap_dt=10.0, overrides=["MHD:diffusion_CFL=1"]),
+                   tmp_path, log=lambda *a: None).run()
+
+
 def _random_field_scene(sigma_h, t_end=1.0):
     return load_scene_text(BASE.format(eta=0.02, v0=1e-9, w0=1e-9, t_end=t_end, snap_dt=t_end,
                                        n=12),
