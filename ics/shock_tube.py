@@ -122,7 +122,8 @@ def _interface_distance(x: np.ndarray, length: float) -> np.ndarray:
 def write_tube_ics(path, n_left: int, left: TubeState, right: TubeState, gamma: float, *,
                    particle_load: str = "glass", cross_cells: int = 6, kernel: str = "cubic_spline",
                    eta: float = 1.2348, seed: int = 1, calibrate_mass: bool = True,
-                   field_width: float = 0.0, equal_spacing: bool = False) -> TubeLoad:
+                   field_width: float = 0.0, equal_spacing: bool = False,
+                   balance_pressure: bool = False, mu0: float = 1.0) -> TubeLoad:
     """IC file of a two-state tube. u is set from the state pressure and each particle's
     SPH density, so that P is exactly piecewise constant at t = 0: with u from the state
     density instead, the particles next to the interface start with a pressure error of
@@ -134,6 +135,12 @@ def write_tube_ics(path, n_left: int, left: TubeState, right: TubeState, gamma: 
     jumps. Why: a field reversal one particle wide is a current sheet that the
     artificial resistivity dissipates in the first steps, and the heat goes mostly into
     the entropy of the lighter gas (runs/mhd_tests/README.md, Brio-Wu).
+
+    With ``balance_pressure`` (and w > 0) the thermal pressure inside the smoothed zone
+    takes up what the magnetic pressure loses there, P + B^2 / (2 mu0) keeping each
+    state's value: a reversal smoothed through B_t = 0 otherwise starts with a
+    magnetic-pressure well of depth B_t^2 / (2 mu0), whose collapse sends pulses into
+    both states.
 
     With ``calibrate_mass`` each state's particle mass is scaled so that the mean SPH
     density of its particles away from the interfaces equals the state density: the
@@ -180,6 +187,10 @@ def write_tube_ics(path, n_left: int, left: TubeState, right: TubeState, gamma: 
     if field_width > 0.0:
         frac = 0.5 * (1.0 + np.tanh(d / field_width))[:, None]
         B = np.asarray(left.B, float) + (np.asarray(right.B, float) - np.asarray(left.B, float)) * frac
+        if balance_pressure:
+            B_state = np.where(side, np.asarray(left.B, float), np.asarray(right.B, float))
+            P = P + 0.5 * ((B_state ** 2).sum(axis=1) - (B ** 2).sum(axis=1)) / mu0
+            u = P / ((gamma - 1.0) * rho)
     else:
         B = np.where(side, np.asarray(left.B, float), np.asarray(right.B, float))
     write_initial_conditions(path, t.box, t.pos, vel, mass, u, B=B, h=h, eta=eta)

@@ -63,7 +63,7 @@ DEFAULT_N = [60, 120, 240]
 
 def run_brio_wu(n: int, out: Path, *, load: str = "glass", overrides=(), log=print,
                 reference_cells: int = 8000, reuse: bool = False,
-                field_width: float = FIELD_WIDTH) -> dict:
+                field_width: float = FIELD_WIDTH, balance_pressure: bool = False) -> dict:
     """One run at resolution n, measured from its final snapshot and statistics. With
     ``reuse`` an existing run directory that reached the end time is measured again
     without re-running (the IC file and the snapshot are those of the same n, load and
@@ -74,6 +74,7 @@ def run_brio_wu(n: int, out: Path, *, load: str = "glass", overrides=(), log=pri
         raise ValueError("the Brio-Wu reference is for EoS:adiabatic_index = 2 and "
                          "PhysicalConstants:vacuum_permeability = 1")
     tag = "_".join([load, str(n)] + ([] if field_width == 0.0 else [f"fw{field_width:g}"])
+                   + (["pb"] if balance_pressure else [])
                    + ["".join(c if c.isalnum() else "-" for c in o) for o in overrides])
     run_dir = out / f"run_{tag}"
     t_end = scene["TimeIntegration"].time_end
@@ -85,7 +86,8 @@ def run_brio_wu(n: int, out: Path, *, load: str = "glass", overrides=(), log=pri
         # The left state has n spacings per unit length, so its smoothing length is eta / n.
         write_tube_ics(ics, n, LEFT, RIGHT, bw.GAMMA, particle_load=load,
                        cross_cells=tube_cross_cells(scene), kernel=sph.kernel, eta=sph.resolution_eta,
-                       field_width=field_width * sph.resolution_eta / n)
+                       field_width=field_width * sph.resolution_eta / n,
+                       balance_pressure=balance_pressure)
         run_scene(SCENE, ics, run_dir, overrides, log)
         snaps = sorted(run_dir.glob("snapshot_*.hdf5"))
     return measure(read_snapshot(snaps[-1]), read_statistics(run_dir / scene["Statistics"].filename),
@@ -122,13 +124,14 @@ def measure(snap, stats, n: int, reference_cells: int) -> dict:
 
 
 def write_report(results: list[dict], path_md: Path, path_png: Path, load: str,
-                 overrides=(), field_width: float = FIELD_WIDTH) -> None:
+                 overrides=(), field_width: float = FIELD_WIDTH, balanced: bool = False) -> None:
     r0 = results[0]
     names = [w.name for w in bw.WAVES]
     lines = ["# Brio-Wu MHD shock tube (gamma = 2, B_x = 0.75) against a finite-volume reference", "",
              f"Load: {load}; t = {r0['t']:.3g}; overrides: {list(overrides) or 'none'}; initial B_y "
              + (f"reversal a tanh of width {field_width:g} left-state smoothing lengths"
-                if field_width else "jump sharp") + ". Reference: "
+                if field_width else "jump sharp")
+             + (", P + B^2/2 continuous through it" if balanced else "") + ". Reference: "
              "MUSCL-HLL on 8000 cells (cosmo_spmhd/analysis/mhd_fv.py; converged to 1e-3 in the "
              "wave positions between 2000 and 16000 cells). Reproduce: "
              "`python runs/mhd_tests/brio_wu.py"
@@ -136,6 +139,7 @@ def write_report(results: list[dict], path_md: Path, path_png: Path, load: str,
                 " --n " + " ".join(str(r["n"]) for r in results))
              + ("" if field_width == FIELD_WIDTH else
                                                    f" --field-width {field_width:g}")
+             + (" --balance-pressure" if balanced else "")
              + "".join(f" --set {o}" for o in overrides) + "`.", "",
              "Wave positions (offset from the interface; error in local smoothing lengths h):", "",
              "| n | particles | steps | wall [s] | " + " | ".join(names) + " | max err [h] |",
@@ -205,17 +209,23 @@ def main(argv=None) -> int:
         if field_width < 0.0:
             raise SystemExit(f"--field-width {argv[i + 1]}: must be >= 0 (smoothing lengths)")
         del argv[i:i + 2]
+    # --balance-pressure: P + B^2/2 continuous through the smoothed reversal (no start-up well).
+    balance = "--balance-pressure" in argv
+    argv = [a for a in argv if a != "--balance-pressure"]
     results, res, load, overrides = run_study(
         "brio_wu", DEFAULT_N,
-        lambda *a, **k: run_brio_wu(*a, reuse=reuse, field_width=field_width, **k),
+        lambda *a, **k: run_brio_wu(*a, reuse=reuse, field_width=field_width,
+                                     balance_pressure=balance, **k),
         lambda r: (f"max wave error {max(r['err_h'].values()):.2f} h, oscillation "
                    f"{max(o['ripple'] for o in r['oscillation'].values()):.3f}, R0 {r['R0_mean_final']:.3g}, "
                    f"dE/E {r['dE_rel']:.2e}, wall {r['wall']:.0f} s"), argv=argv)
     tag = results_tag(overrides)
     if field_width != FIELD_WIDTH:
         tag += f"_field_width{field_width:g}"
+    if balance:
+        tag += "_balanced"
     write_report(results, res / f"brio_wu{tag}.md", res / f"brio_wu{tag}.png", load, overrides,
-                 field_width)
+                 field_width, balance)
     print(f"wrote {res / f'brio_wu{tag}.md'}")
     return 0
 

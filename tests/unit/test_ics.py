@@ -304,6 +304,33 @@ def test_tube_field_width_gives_a_tanh_reversal_at_both_interfaces(tmp_path):
                        field_width=-1.0)
 
 
+def test_balanced_tube_keeps_total_pressure_through_the_smoothed_reversal(tmp_path):
+    """write_tube_ics(balance_pressure=True): inside the tanh reversal the thermal pressure
+    takes up the magnetic-pressure well, so P + B^2 / 2 keeps each state's value; u carries
+    P at the same SPH density, so u_balanced / u = 1 + (B_state^2 - B^2) / (2 P_state)."""
+    import h5py
+
+    from ics.shock_tube import TubeState, write_tube_ics
+
+    left = TubeState(rho=1.0, P=1.0, B=(0.75, 1.0, 0.0))
+    right = TubeState(rho=0.125, P=0.1, B=(0.75, -1.0, 0.0))
+    out = {}
+    for balance in (False, True):
+        path = tmp_path / f"tube_{balance}.hdf5"
+        write_tube_ics(path, 24, left, right, 2.0, particle_load="lattice", field_width=0.02,
+                       balance_pressure=balance)
+        with h5py.File(path, "r") as f:
+            out[balance] = (f["PartType0/Coordinates"][:, 0],
+                            f["PartType0/MagneticFluxDensities"][:],
+                            f["PartType0/InternalEnergies"][:])
+    x, B, u_bal = out[True]
+    u = out[False][2]
+    P_state = np.where((x > 0.0) & (x < 1.0), left.P, right.P)
+    expected = 1.0 + 0.5 * (1.0 - B[:, 1] ** 2) / P_state  # |B_state|^2 - |B|^2 = 1 - B_y^2
+    assert np.allclose(u_bal / u, expected, rtol=1e-6)  # B is stored in single precision
+    assert (u_bal / u).max() > 1.25  # the right-state particles nearest the reversal: +30 %
+
+
 def test_equal_spacing_tube_carries_any_density_ratio_in_the_masses(tmp_path):
     """write_tube_ics(equal_spacing=True): one lattice for both states, a density ratio that
     is no integer cube (2.011, the Brio-Wu slow shock), carried by the masses; the SPH
