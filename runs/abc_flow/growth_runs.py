@@ -1,7 +1,7 @@
 """ABC flow growth rates and frequencies against the exact reference (paper section 3.6).
 
     python runs/abc_flow/growth_runs.py [--rm 20 60] [--sizes 24] [--set S:k=v ...]
-        [--tag NAME] [--workers 2] [--report-only]
+        [--tag NAME] [--workers 2] [--threads 1] [--report-only]
 
 Each (Rm, n_side) run of abc_random.toml is resumable. The mode is oscillatory, so the
 growth rate comes from a fit of ln B_rms at its peaks and the frequency from the peak
@@ -36,6 +36,7 @@ def main() -> int:
     p.add_argument("--set", action="append", default=[])
     p.add_argument("--tag", default="default")
     p.add_argument("--workers", type=int, default=2)
+    p.add_argument("--threads", type=int, default=1, help="numba threads per run")
     p.add_argument("--report-only", action="store_true")
     a = p.parse_args()
     root = HERE / "output" / a.tag
@@ -43,7 +44,7 @@ def main() -> int:
                                           f"InitialConditions:n_side={n}"] + a.set)
             for rm in a.rm for n in a.sizes]
     if not a.report_only:
-        execute_all(runs, root, workers=a.workers)
+        execute_all(runs, root, workers=a.workers, threads=a.threads)
     scene = load_scene(SCENE, overrides=a.set)
     window = (scene["GrowthRate"].window_begin, scene["GrowthRate"].window_end)
     out = HERE / "results" / a.tag
