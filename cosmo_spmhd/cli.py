@@ -133,7 +133,12 @@ def cmd_analyse(args) -> int:
     if args.what == "growth":
         from .analysis.growth import main_growth
 
-        return main_growth(args.rest)
+        try:
+            return main_growth(args.rest)
+        except (ValueError, KeyError, FileNotFoundError) as err:
+            # A window with too few samples or maxima, a missing column or file: say which.
+            print(f"cosmo-spmhd analyse growth: {err}", file=sys.stderr)
+            return 2
     if args.what == "map":
         from .analysis.maps import main_map
 

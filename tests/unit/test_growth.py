@@ -121,3 +121,15 @@ def test_growth_from_output_and_cli(tmp_path, capsys):
     assert "omega peaks" in out and "omega FFT" in out and "(peaks;" in out
     with pytest.raises(KeyError, match="nope"):
         growth_from_output(tmp_path, (60.0, 250.0), column="nope")
+
+
+def test_analyse_growth_refuses_a_window_without_enough_maxima(tmp_path, capsys):
+    """`cosmo-spmhd analyse growth` on a window too short for the peak fit: a one-line error
+    naming the window and the data's span, exit code 2, no traceback."""
+    from cosmo_spmhd.cli import main
+
+    t = np.arange(0.0, 100.0, DT)
+    write_statistics(tmp_path / "statistics.txt", t, two_mode_brms(t, 0.05, 0.3, -0.1, 0.7))
+    assert main(["analyse", "growth", str(tmp_path), "--window", "50", "60", "--oscillatory"]) == 2
+    err = capsys.readouterr().err
+    assert "maxima of B_rms in window [50.0, 60.0]" in err and "Traceback" not in err
