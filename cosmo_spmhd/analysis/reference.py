@@ -101,6 +101,7 @@ __all__ = [
     "abc_growth_rate_and_frequency",
     "abc_window_onset",
     "abc_window_close",
+    "abc_mode_transition",
     "ROBERTS_NMAX",
     "roberts_default_nmax",
     "roberts_operator",
@@ -1064,6 +1065,35 @@ def abc_window_close(bracket=(25.0, 36.0), xtol=1e-5, **kw):
     """Rm at which the first ABC dynamo window closes (gamma crosses zero
     from above; Rm = 30.41, Rm_ref = 17.55)."""
     return _abc_root(bracket, xtol, kw)
+
+
+def abc_mode_transition(bracket=(38.0, 47.0), xtol=1e-3, **kw):
+    """Rm at which the leading ABC mode changes branch between the two windows (41.68):
+    its frequency drops from omega ~ 0.31 (the first window's branch) to ~ 0.075 (the
+    second's). Paper Fig. 9 quotes Bouya & Dormy (2012), converted to this Rm, at
+    41.65-41.74. The frequency jumps there, so the point is found by bisection on which
+    branch leads, not by a smooth root finder."""
+    kw = dict(kw)
+    if kw.get("nmax") is None:
+        kw["nmax"] = abc_default_nmax(max(bracket))
+    A, B, C = (kw.get(c, 1 / SQRT3) for c in "ABC")
+    vrms = math.sqrt(A * A + B * B + C * C)
+
+    def omega(rm):
+        return abc_growth_rate_and_frequency(vrms / rm, **kw)[1]
+
+    lo, hi = bracket
+    w_lo, w_hi = omega(lo), omega(hi)
+    if not w_lo > 2.0 * w_hi:
+        raise ValueError(f"no branch change in Rm {bracket}: omega {w_lo:.4f} -> {w_hi:.4f}")
+    split = 0.5 * (w_lo + w_hi)
+    while hi - lo > xtol:
+        mid = 0.5 * (lo + hi)
+        if omega(mid) > split:
+            lo = mid
+        else:
+            hi = mid
+    return 0.5 * (lo + hi)
 
 
 def roberts_beltrami_window_growth(eta, window, k=1, dt=0.05, v0=1.0, w0=math.sqrt(2.0)):

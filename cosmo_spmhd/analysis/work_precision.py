@@ -16,7 +16,9 @@ peak memory) and measures its error against the scene family's reference:
 
 Written to the report folder: report.md (every run, convergence slopes, the cost of each
 requested error level), runs.csv, error_vs_wall.png (the work-precision diagram) and, when
-the grid varies ``InitialConditions:n_side``, error_vs_resolution.png.
+the grid varies ``InitialConditions:n_side``, error_vs_resolution.png. Growth sweeps of a
+prescribed flow also get brms_vs_time.png and, with a grid over eta, growth_vs_eta.png and
+(ABC) the Rm of the dynamo windows' edges (:mod:`cosmo_spmhd.analysis.rate_curves`).
 """
 from __future__ import annotations
 
@@ -253,9 +255,33 @@ def write_report(sweep, rows) -> Path:
                 if e == e:
                     crit.append((dict(key), grp[0]["particles"], 1.0 / e))
         lines += critical_rm_convergence(crit, 1.0 / ec, out)
+    lines += _rate_figures(sweep, rows, out)
     (out / "report.md").write_text("\n".join(lines) + "\n")
     _plots(sweep, rows, out)
     return out / "report.md"
+
+
+def _rate_figures(sweep, rows, out: Path) -> list[str]:
+    """The paper's Fig. 2 / 9 (rates against eta or Rm) and Fig. 3 (B_rms against time)
+    for sweeps of a prescribed-flow scene; the ABC window lines for the text."""
+    from ..config import load_scene
+    from . import rate_curves
+
+    if sweep.error not in ("growth_rate", "growth_rate_and_frequency"):
+        return []
+    scene = load_scene(sweep.scene, overrides=sweep.overrides)
+    if "PrescribedVelocity" not in scene:
+        return []
+    pv = scene["PrescribedVelocity"]
+    lines = []
+    if pv.flow == "abc" and ETA in sweep.grid:
+        lines += rate_curves.abc_window_lines(sweep, rows, pv)
+    made = [p for p in (rate_curves.plot_rates(sweep, rows, pv, out),
+                        rate_curves.plot_brms(sweep, scene, out)) if p is not None]
+    if made:
+        lines += ["", "Figures: " + ", ".join(f"`{p.name}`" for p in made) + " (exact rates: "
+                  "`cosmo_spmhd.analysis.reference`, cached in `reference_curve.csv`)."]
+    return lines
 
 
 def critical_rm_convergence(crit, rm_exact: float, out: Path) -> list[str]:

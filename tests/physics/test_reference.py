@@ -404,5 +404,6 @@ def test_abc_first_window_close_and_second_window():
         g[rm] = (lam[0], sec[0])
     assert g[41.5][1] == "A2" and g[41.9][1] == "T1"
     assert g[41.5][0].real < 0 and g[41.9][0].real < 0
+    assert abs(ref.abc_mode_transition(nmax=16) - 41.68) < 0.02
     rm2 = ref.abc_window_onset(bracket=(43.0, 46.0), xtol=1e-4, nmax=16)
     assert abs(rm2 - 44.26) < 0.02

@@ -62,7 +62,7 @@ workers = 1
     steps = sum(i["step_end"] - i["step_begin"] for i in inv)
     assert f"| {steps} |" in row[0]
     assert "| yes | cfl (" in row[0]
-    for png in ("error_vs_wall.png",):
+    for png in ("error_vs_wall.png", "brms_vs_time.png"):
         assert (tmp_path / "rep" / png).stat().st_size > 1000
     # dt_min = 0.05 is above the CFL step: the run stops with a diagnostic naming the particle.
     bad = [ln for ln in report.splitlines() if ln.startswith("| 0.05 |")]
