@@ -1,7 +1,9 @@
 """Resumable sweeps of runs: each run is one ``cosmo-spmhd run`` subprocess.
 
 A finished run (a ``DONE`` file beside its statistics) is never redone; an interrupted
-one restarts from its last snapshot. Runs go through a small pool, each with a fixed
+one restarts from its last snapshot; a run that another live sweep process holds (its
+``RUNNING`` file) is skipped, so two sweeps sharing run directories never write the same
+snapshots. Runs go through a small pool, each with a fixed
 numba thread count (and ``mpiexec -n ranks`` when a run asks for more than one rank), so
 that single-threaded runs share the cores of a small machine.
 
@@ -27,6 +29,7 @@ from __future__ import annotations
 import itertools
 import os
 import shutil
+import socket
 import subprocess
 import sys
 import time
@@ -72,12 +75,71 @@ def _mpiexec() -> str:
     return found
 
 
+LOCK = "RUNNING"
+#: a lock written on another host counts as abandoned when its run has been silent this long
+STALE_LOCK_SECONDS = 900.0
+
+
+def _pid_alive(pid: int) -> bool:
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    except PermissionError:
+        return True
+    return True
+
+
+def _take_lock(out: Path) -> bool:
+    """Claim a run directory for this process: OUT/RUNNING holds the pid of the sweep that
+    runs it. Two sweeps (or two sessions of one) that reach the same run would write the
+    same snapshots; the second one skips it instead. A lock whose process is gone (a killed
+    sweep, a session that ended) is taken over."""
+    path = out / LOCK
+    me = f"{os.getpid()} {socket.gethostname()}\n"
+    for _ in range(2):
+        try:
+            fd = os.open(path, os.O_CREAT | os.O_EXCL | os.O_WRONLY, 0o644)
+        except FileExistsError:
+            try:
+                pid, host = path.read_text().split()[:2]
+                if host == socket.gethostname():
+                    stale = not _pid_alive(int(pid))
+                else:
+                    # No pid to check on another machine: a live run appends a progress
+                    # line to run.log every few seconds.
+                    log = out / "run.log"
+                    newest = max(p.stat().st_mtime for p in (path, log) if p.exists())
+                    stale = time.time() - newest > STALE_LOCK_SECONDS
+            except (OSError, ValueError):
+                stale = True
+            if not stale:
+                return False
+            path.unlink(missing_ok=True)
+            continue
+        with os.fdopen(fd, "w") as fh:
+            fh.write(me)
+        return True
+    return False
+
+
 def execute(run: Run, root: Path, threads: int = 1, log=print) -> Path:
     out = run.output(root)
     done = out / "DONE"
     if done.exists():
         return out
     out.mkdir(parents=True, exist_ok=True)
+    if not _take_lock(out):
+        log(f"[{run.name}] skipped: another sweep is running it ({(out / LOCK).read_text().strip()})")
+        return out
+    try:
+        return _execute_locked(run, out, threads, log)
+    finally:
+        (out / LOCK).unlink(missing_ok=True)
+
+
+def _execute_locked(run: Run, out: Path, threads: int, log) -> Path:
+    done = out / "DONE"
     cmd = [sys.executable, "-m", "cosmo_spmhd.cli", "run", str(run.scene), "--output-dir", str(out),
            "--threads", str(threads)]
     if run.ranks > 1:

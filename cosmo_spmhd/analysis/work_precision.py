@@ -19,6 +19,7 @@ requested error level), runs.csv, error_vs_wall.png (the work-precision diagram)
 the grid varies ``InitialConditions:n_side``, error_vs_resolution.png. Growth sweeps of a
 prescribed flow also get brms_vs_time.png and, with a grid over eta, growth_vs_eta.png and
 (ABC) the Rm of the dynamo windows' edges (:mod:`cosmo_spmhd.analysis.rate_curves`).
+``--status`` lists where each run of a sweep stands without running anything.
 """
 from __future__ import annotations
 
@@ -384,6 +385,36 @@ def _plots(sweep, rows, out: Path) -> None:
     plt.close(fig)
 
 
+def sweep_status(sweep) -> list[str]:
+    """One line per run: done (wall, steps), failed (its stop), running (the sweep process
+    that holds it and the run's last progress line), started (interrupted; restarts from
+    its last snapshot) or waiting."""
+    from ..run_record import run_cost
+    from ..sweep import LOCK, _last_snapshot
+
+    lines = []
+    for run in sweep.runs():
+        out = run.output(sweep.output)
+        if (out / "DONE").exists():
+            c = run_cost(out)
+            state = f"done ({c['wall_s']:.0f} s, {c['steps']} steps)" if c["steps"] else "done"
+        elif (out / LOCK).exists():
+            state = f"running (sweep pid {(out / LOCK).read_text().split()[0]})"
+        elif (out / "FAILED").exists():
+            state = f"failed: {_stop_reason(out)}"
+        elif (out / "run.log").exists():
+            snap = _last_snapshot(out)
+            state = f"interrupted (restarts from {snap.name})" if snap else "interrupted (no snapshot)"
+        else:
+            state = "waiting"
+        progress = ""
+        if not (out / "DONE").exists() and (out / "run.log").exists():
+            steps = [ln for ln in (out / "run.log").read_text().splitlines() if ln.startswith("step ")]
+            progress = f" | {' '.join(steps[-1].split())}" if steps else ""
+        lines.append(f"{run.name}: {state}{progress}")
+    return lines
+
+
 def main_report(argv=None) -> int:
     import argparse
 
@@ -395,12 +426,19 @@ def main_report(argv=None) -> int:
     p.add_argument("sweep", help="sweep TOML file")
     p.add_argument("--report-only", action="store_true", help="do not run; report what exists")
     p.add_argument("--workers", type=int, help="runs at once (default: the sweep file's)")
+    p.add_argument("--status", action="store_true",
+                   help="do not run; list each run as done, failed, running or waiting, with "
+                        "its last progress line")
     a = p.parse_args(argv)
     try:
         sweep = load_sweep(a.sweep)
     except SweepError as err:
         print(f"cosmo-spmhd report: {err}")
         return 2
+    if a.status:
+        for line in sweep_status(sweep):
+            print(line)
+        return 0
     if not a.report_only:
         execute_all(sweep.runs(), sweep.output, workers=a.workers or sweep.workers,
                     threads=sweep.threads)

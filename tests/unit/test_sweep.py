@@ -69,3 +69,61 @@ def test_critical_rm_convergence_recovers_a_power_law(tmp_path):
     for n in (16, 24, 32, 48):
         assert f"| {n}^3 |" in text
     assert (tmp_path / "critical_rm.png").exists()
+
+
+def test_a_run_held_by_a_live_sweep_is_skipped_and_an_abandoned_lock_taken_over(tmp_path):
+    """Two sweeps reaching one run directory must not both write its snapshots."""
+    import os
+    import socket
+    import subprocess
+    import sys
+    import time
+
+    from cosmo_spmhd import sweep as sw
+
+    out = tmp_path / "run"
+    out.mkdir()
+    lock = out / sw.LOCK
+    host = socket.gethostname()
+    parent = os.getppid()  # alive for the whole test
+    lock.write_text(f"{parent} {host}\n")
+    logged = []
+    run = sw.Run("run", tmp_path / "no_scene.toml")
+    assert sw.execute(run, tmp_path, log=logged.append) == out
+    assert "skipped: another sweep is running it" in logged[0] and not (out / "run.log").exists()
+    assert lock.read_text().split()[0] == str(parent)  # not taken, not removed
+
+    dead = subprocess.Popen([sys.executable, "-c", "pass"])
+    dead.wait()
+    lock.write_text(f"{dead.pid} {host}\n")
+    assert sw._take_lock(out) and lock.read_text().split()[0] == str(os.getpid())
+
+    # Another machine's lock: held while its run writes, abandoned once silent.
+    lock.write_text("1 some-other-host\n")
+    assert not sw._take_lock(out)
+    old = time.time() - 2 * sw.STALE_LOCK_SECONDS
+    os.utime(lock, (old, old))
+    assert sw._take_lock(out)
+
+
+def test_status_lists_every_run_state(tmp_path):
+    import os
+    import socket
+
+    from cosmo_spmhd.analysis.work_precision import sweep_status
+
+    sw = load_sweep(_write(tmp_path, GOOD))
+    dirs = [r.output(sw.output) for r in sw.runs()]
+    for d in dirs[:3]:
+        d.mkdir(parents=True)
+    (dirs[0] / "DONE").write_text("12.0\n")
+    (dirs[1] / "RUNNING").write_text(f"{os.getpid()} {socket.gethostname()}\n")
+    (dirs[1] / "run.log").write_text("step     10  t     0.5000  dt 1.0e-02 (cfl)  wall  3.0 s  ETA  9.0 s\n")
+    (dirs[2] / "run.log").write_text("x\n")
+    (dirs[2] / "snapshot_0001.hdf5").write_text("")
+    lines = sweep_status(sw)
+    assert lines[0] == "n_side16_CFL_condition0.1: done"
+    assert lines[1].startswith(f"n_side16_CFL_condition0.2: running (sweep pid {os.getpid()})")
+    assert lines[1].endswith("| step 10 t 0.5000 dt 1.0e-02 (cfl) wall 3.0 s ETA 9.0 s")
+    assert lines[2] == "n_side24_CFL_condition0.1: interrupted (restarts from snapshot_0001.hdf5)"
+    assert lines[3] == "n_side24_CFL_condition0.2: waiting"
