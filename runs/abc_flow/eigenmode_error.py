@@ -100,7 +100,9 @@ def main() -> int:
              "exact evolution of the run's own sampled t = 0 field; the scheme's growth rate of "
              "the mode is the exact rate plus the error. Reproduce: `python "
              f"runs/abc_flow/eigenmode_error.py --rm {' '.join(f'{r:g}' for r in a.rm)} --sizes "
-             f"{' '.join(map(str, a.sizes))} --t-end {a.t_end:g}`.", "",
+             f"{' '.join(map(str, a.sizes))} --t-end {a.t_end:g}"
+             + "".join(f" --set {o}" for o in a.set) + (f" --tag {a.tag}" if a.tag != "eigenmode" else "")
+             + "`.", "",
              "The peak columns apply the peak fit of section 3.6 to the run and to the exact curve "
              "over the same window; their difference is the error free of the fit's bias.", "",
              "| Rm | N | exact gamma | rate error (ln ratio) | first half | second half | "
