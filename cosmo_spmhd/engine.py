@@ -350,6 +350,11 @@ class Simulation:
 
             A, B_, C = (float(c) for c in self.flow.coeffs[:3])
             mode = abc_leading_mode(self.mhd.eta, A, B_, C)[:2]
+        elif ic.magnetic_field == "roberts_eigenmode":
+            from .analysis.reference import roberts_leading_mode
+
+            v0, w0 = (float(c) for c in self.flow.coeffs[:2])
+            mode = roberts_leading_mode(self.mhd.eta, v0=v0, w0=w0)[:2]
         B = make_magnetic_field(ic.magnetic_field, v.pos, v.mass, v.rho, v.h, self.pairs,
                                 self.kernel, self.box, k=ic.beltrami_k,
                                 B_rms_target=ic.B_rms_over_B_eq * B_eq, seed=ic.seed,

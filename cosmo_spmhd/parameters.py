@@ -351,7 +351,7 @@ INITIAL_CONDITIONS = Section(
         P("seed", int, 1, "Ours: random seed of generated loads and random fields.", min=0),
         P("magnetic_field", str, "beltrami", "Ours: initial magnetic field.",
           choices=("beltrami", "random_potential", "random_potential_no_bulk", "random_field",
-                   "abc_eigenmode", "none")),
+                   "abc_eigenmode", "roberts_eigenmode", "none")),
         P("beltrami_k", int, 1, "Ours: integer wavenumber of the Beltrami seed field.", min=1),
         P("B_rms_over_B_eq", float, 1e-4, "Ours: initial rms field in units of the equipartition field.",
           min=0.0, min_exclusive=True),
@@ -417,19 +417,22 @@ def _file_needs_name(get):
                          "a non-empty file_name is required when InitialConditions:particle_load = 'file'")
 
 
-def _eigenmode_needs_abc(get):
-    if get("InitialConditions", "magnetic_field") != "abc_eigenmode":
+def _eigenmode_needs_its_flow(get):
+    kind = get("InitialConditions", "magnetic_field")
+    flow = {"abc_eigenmode": "abc", "roberts_eigenmode": "roberts"}.get(kind)
+    if flow is None:
         return None
-    if get("Scheme", "velocity") != "prescribed" or get("PrescribedVelocity", "flow") != "abc":
+    if get("Scheme", "velocity") != "prescribed" or get("PrescribedVelocity", "flow") != flow:
         return Violation("InitialConditions", "magnetic_field",
-                         "'abc_eigenmode' is the eigenmode of the prescribed ABC flow: it requires "
-                         "Scheme:velocity = 'prescribed' and PrescribedVelocity:flow = 'abc'")
+                         f"'{kind}' is the eigenmode of the prescribed {flow} flow: it requires "
+                         f"Scheme:velocity = 'prescribed' and PrescribedVelocity:flow = '{flow}'")
     if get("PrescribedVelocity", "k0") != 1.0 or abs(get("InitialConditions", "box_size") - 2.0 * math.pi) > 1e-12:
         return Violation("InitialConditions", "magnetic_field",
-                         "'abc_eigenmode' comes from the reference written for k0 = 1 in a 2 pi box: it requires "
+                         f"'{kind}' comes from the reference written for k0 = 1 in a 2 pi box: it requires "
                          "PrescribedVelocity:k0 = 1 and InitialConditions:box_size = 2 pi")
     if not get("MHD", "resistive_eta") > 0.0:
-        return Violation("MHD", "resistive_eta", "'abc_eigenmode' needs a resistivity > 0 (Rm = v_rms / eta)")
+        return Violation("MHD", "resistive_eta", f"'{kind}' needs a resistivity > 0 (the reference's "
+                         "truncation is set by the resistive scale)")
 
 
 def _snapshot_interval_positive(get):
@@ -548,8 +551,9 @@ def _cosmology_adiabatic_index(get):
 RULES = (
     Rule("`InitialConditions:particle_load = \"file\"` requires a non-empty `InitialConditions:file_name`.",
          _file_needs_name, ("InitialConditions",)),
-    Rule("`InitialConditions:magnetic_field = \"abc_eigenmode\"` requires the prescribed ABC flow with `k0 = 1`, "
-         "the 2 pi box and `MHD:resistive_eta > 0`.", _eigenmode_needs_abc, ("InitialConditions",)),
+    Rule("`InitialConditions:magnetic_field = \"abc_eigenmode\"` (\"roberts_eigenmode\") requires the prescribed "
+         "ABC (Roberts) flow with `k0 = 1`, the 2 pi box and `MHD:resistive_eta > 0`.", _eigenmode_needs_its_flow,
+         ("InitialConditions",)),
     Rule("`Snapshots:delta_time` must be positive.", _snapshot_interval_positive, ("Snapshots",)),
     Rule("`TimeIntegration:time_end` must be greater than `TimeIntegration:time_begin`.", _time_order,
          ("TimeIntegration",)),

@@ -3,7 +3,10 @@
 A finished run (a ``DONE`` file beside its statistics) is never redone; an interrupted
 one restarts from its last snapshot; a run that another live sweep process holds (its
 ``RUNNING`` file) is skipped, so two sweeps sharing run directories never write the same
-snapshots. Runs go through a small pool, each with a fixed
+snapshots. A finished run is also archived beside the report (``REPORT/runs/NAME``: its
+``DONE``, run record and gzipped statistics, ~0.1 MB, no snapshots), so a report and the
+skipping of finished runs survive the loss of the output directories: the archive can be
+committed, the outputs cannot. Runs go through a small pool, each with a fixed
 numba thread count (and ``mpiexec -n ranks`` when a run asks for more than one rank), so
 that single-threaded runs share the cores of a small machine.
 
@@ -26,6 +29,7 @@ Sweep files (``cosmo-spmhd report SWEEP.toml``)::
 """
 from __future__ import annotations
 
+import gzip
 import itertools
 import os
 import shutil
@@ -123,19 +127,44 @@ def _take_lock(out: Path) -> bool:
     return False
 
 
-def execute(run: Run, root: Path, threads: int = 1, log=print) -> Path:
+def archive_run(out: Path, dest: Path) -> Path:
+    """Copy what a report reads of a finished run (DONE, run record, statistics gzipped)
+    to ``dest``; every file lands whole (written beside, then renamed), DONE last."""
+    from .run_record import RECORD
+
+    out, dest = Path(out), Path(dest)
+    dest.mkdir(parents=True, exist_ok=True)
+    stats = out / "statistics.txt"
+    tmp = dest / "statistics.txt.gz.tmp"
+    with open(stats, "rb") as src, gzip.open(tmp, "wb", compresslevel=9) as dst:
+        shutil.copyfileobj(src, dst)
+    os.replace(tmp, dest / "statistics.txt.gz")
+    for name in (RECORD, "DONE"):
+        if (out / name).exists():
+            shutil.copyfile(out / name, dest / (name + ".tmp"))
+            os.replace(dest / (name + ".tmp"), dest / name)
+    return dest
+
+
+def execute(run: Run, root: Path, threads: int = 1, log=print, archive: Path | None = None) -> Path:
     out = run.output(root)
     done = out / "DONE"
+    kept = None if archive is None else Path(archive) / run.name
+    if kept is not None and (kept / "DONE").exists():
+        return kept
     if done.exists():
-        return out
+        return out if kept is None else archive_run(out, kept)
     out.mkdir(parents=True, exist_ok=True)
     if not _take_lock(out):
         log(f"[{run.name}] skipped: another sweep is running it ({(out / LOCK).read_text().strip()})")
         return out
     try:
-        return _execute_locked(run, out, threads, log)
+        _execute_locked(run, out, threads, log)
     finally:
         (out / LOCK).unlink(missing_ok=True)
+    if kept is not None and done.exists():
+        archive_run(out, kept)
+    return out
 
 
 def _execute_locked(run: Run, out: Path, threads: int, log) -> Path:
@@ -167,9 +196,10 @@ def _execute_locked(run: Run, out: Path, threads: int, log) -> Path:
     return out
 
 
-def execute_all(runs: list[Run], root: Path, workers: int = 2, threads: int = 1) -> list[Path]:
+def execute_all(runs: list[Run], root: Path, workers: int = 2, threads: int = 1,
+                archive: Path | None = None) -> list[Path]:
     with ThreadPoolExecutor(max_workers=workers) as pool:
-        return list(pool.map(lambda r: execute(r, root, threads), runs))
+        return list(pool.map(lambda r: execute(r, root, threads, archive=archive), runs))
 
 
 def wall_seconds(out: Path) -> float:
@@ -198,6 +228,26 @@ class Sweep:
     threads: int
     levels: list[float]
     grid: dict[str, list]
+
+    @property
+    def archive(self) -> Path:
+        """Where finished runs are kept for the report (see the module docstring)."""
+        return self.report / "runs"
+
+    def run_dir(self, run: Run) -> Path:
+        """The run's output directory, or its archived copy once the output is gone."""
+        out = run.output(self.output)
+        kept = self.archive / run.name
+        if not (out / "DONE").exists() and (kept / "DONE").exists():
+            return kept
+        return out
+
+    def archive_finished(self) -> None:
+        """Archive every finished run not archived yet (runs finished by an older sweep)."""
+        for run in self.runs():
+            out, kept = run.output(self.output), self.archive / run.name
+            if (out / "DONE").exists() and not (kept / "DONE").exists():
+                archive_run(out, kept)
 
     def runs(self) -> list[Run]:
         keys = list(self.grid)

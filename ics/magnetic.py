@@ -27,6 +27,8 @@ Kinds (``make_magnetic_field``):
 * ``abc_eigenmode``: the leading eigenmode of the ABC flow at the run's resistivity, from
   the Fourier-Galerkin reference (``analysis.reference.abc_leading_mode``), sampled at the
   particles: a seed without transient, for measuring the numerical growth-rate error;
+* ``roberts_eigenmode``: the same for Roberts flow I (``analysis.reference.roberts_leading_mode``,
+  kz = 1);
 * ``none``: B = 0.
 
 SPH curl, eq. 26: B_a = sum_b m_b / rho_b (A_a - A_b) x grad_a W_ab(h_a), with
@@ -53,7 +55,7 @@ from cosmo_spmhd.neighbours import min_image
 
 from .lattice import _box3
 
-KINDS = ("beltrami", "random_potential", "random_potential_no_bulk", "random_field", "abc_eigenmode",
+KINDS = ("beltrami", "random_potential", "random_potential_no_bulk", "random_field", "abc_eigenmode", "roberts_eigenmode",
          "none")
 
 
@@ -264,7 +266,7 @@ def make_magnetic_field(kind: str, pos, mass, rho, h, pairs, kernel, box, *, k: 
     """The initial B of one of ``KINDS``, normalised to a volume-weighted rms of B_rms_target.
 
     ``h`` and ``pairs`` (and ``kernel``) are only used by the random-potential kinds;
-    ``mode`` = (lattice, b) is the Fourier mode of ``abc_eigenmode`` (``fourier_field``).
+    ``mode`` = (lattice, b) is the Fourier mode of the eigenmode kinds (``fourier_field``).
     ``k`` is the Beltrami wavenumber in inverse length units (paper: k = 2 pi / L);
     it must fit the periodic box. Returns B for the first ``n_own`` rows (default all);
     the rows after them (ghosts) are read as neighbours only. With ``ids`` random values
@@ -286,9 +288,9 @@ def make_magnetic_field(kind: str, pos, mass, rho, h, pairs, kernel, box, *, k: 
     if kind == "beltrami":
         _check_periodic_k(k, box)
         B = beltrami(pos[:n], k, 1.0)
-    elif kind == "abc_eigenmode":
+    elif kind in ("abc_eigenmode", "roberts_eigenmode"):
         if mode is None:
-            raise ValueError("magnetic field kind 'abc_eigenmode' needs its mode (lattice, b)")
+            raise ValueError(f"magnetic field kind {kind!r} needs its mode (lattice, b)")
         B = fourier_field(pos[:n], mode[0], mode[1], box)
     elif kind == "random_field":
         B = random_field(pos[:n], seed, ids=None if ids is None else ids[:n], n_total=n_total)

@@ -208,8 +208,8 @@ def plot_brms(sweep, scene, out: Path) -> Path | None:
 
     series = []
     for run in sweep.runs():
-        path = run.output(sweep.output) / "statistics.txt"
-        if not path.exists():
+        path = sweep.run_dir(run) / "statistics.txt"
+        if not (path.exists() or path.with_suffix(".txt.gz").exists()):
             continue
         try:
             s = read_statistics(path)

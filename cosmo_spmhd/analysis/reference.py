@@ -490,6 +490,40 @@ def roberts_initial_value_brms(field, eta, t, nmax=None, v0=1.0, w0=math.sqrt(2.
     return np.sqrt(power)
 
 
+def roberts_leading_mode(eta, kz=1, nmax=None, v0=1.0, w0=math.sqrt(2.0)):
+    """The leading eigenmode of Roberts flow I at vertical wavenumber ``kz`` (box 2 pi, k0 = 1).
+
+    Returns (lattice, b, lam) as :func:`abc_leading_mode`: integer wavevectors (m, n, kz),
+    complex coefficients with B(x) = Re sum_k b_k exp(i k . x), sum |b_k|^2 = 1, and the
+    eigenvalue (real for the leading Roberts mode), so that the B_rms of Re of the mode
+    grows as exp(gamma t) from t = 0. The Beltrami seed (eq. 39) puts two thirds of its
+    energy at kz = 0, which decays for ~15 time units before the growth rate is the
+    eigenvalue's; seeded with the mode, a run measures the eigenvalue from its first units.
+    """
+    nmax = roberts_default_nmax(eta / v0) if nmax is None else int(nmax)
+    lam = complex(roberts_eigenvalues(eta, kz=kz, nmax=nmax, v0=v0, w0=w0, n_modes=1)[0])
+    best = None
+    for parity in (0, 1):
+        mat = roberts_operator(eta, kz=kz, nmax=nmax, v0=v0, w0=w0, parity=parity)
+        mu, vec = scipy.sparse.linalg.eigs(mat.tocsc().astype(complex), k=1, sigma=lam, tol=1e-12)
+        if best is None or abs(mu[0] - lam) < abs(best[0] - lam):
+            best = (mu[0], vec[:, 0], parity)
+    mu, v, parity = best
+    if abs(mu - lam) > 1e-8 * max(1.0, abs(lam)):
+        raise RuntimeError(f"Roberts eigenmode at eta = {eta}: found {mu}, expected {lam}")
+    lattice, kphys = _roberts_lattice(nmax, kz, 1.0, parity)
+    lattice = lattice.copy()
+    lattice[:, 2] = int(round(kz))
+    e1, e2 = _solenoidal_basis(kphys)
+    b = v[0::2, None] * e1 + v[1::2, None] * e2
+    # Every wavevector has kz > 0, so Re of the mode never mixes k with -k: its shape and
+    # B_rms are those of the complex mode whatever its phase.
+    b /= math.sqrt(float((np.abs(b) ** 2).sum()))
+    for arr in (lattice, b):
+        arr.setflags(write=False)
+    return lattice, b, lam
+
+
 @functools.lru_cache(maxsize=1024)
 @_blas_limited
 def _roberts_eigenvalues_cached(eta, kz, nmax, v0, w0, k0, n_modes,

@@ -142,7 +142,7 @@ def collect(sweep) -> list[dict]:
 
     rows = []
     for run in sweep.runs():
-        out = run.output(sweep.output)
+        out = sweep.run_dir(run)
         scene = load_scene(sweep.scene, overrides=run.overrides)
         n = int(scene["InitialConditions"].n_side) ** 3
         base = {"run": run.name, **run.values, "particles": n}
@@ -394,7 +394,7 @@ def sweep_status(sweep) -> list[str]:
 
     lines = []
     for run in sweep.runs():
-        out = run.output(sweep.output)
+        out = sweep.run_dir(run)
         if (out / "DONE").exists():
             c = run_cost(out)
             state = f"done ({c['wall_s']:.0f} s, {c['steps']} steps)" if c["steps"] else "done"
@@ -441,7 +441,8 @@ def main_report(argv=None) -> int:
         return 0
     if not a.report_only:
         execute_all(sweep.runs(), sweep.output, workers=a.workers or sweep.workers,
-                    threads=sweep.threads)
+                    threads=sweep.threads, archive=sweep.archive)
+    sweep.archive_finished()
     rows = collect(sweep)
     if not rows:
         print("cosmo-spmhd report: no finished runs yet")

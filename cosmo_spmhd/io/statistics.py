@@ -19,6 +19,7 @@ by the reader. Only rank 0 should own a ``StatisticsFile``.
 """
 from __future__ import annotations
 
+import gzip
 import os
 import re
 import time as _time
@@ -172,10 +173,19 @@ def _now() -> str:
     return _time.strftime("%Y-%m-%d %H:%M:%S %Z")
 
 
+def _open_for_reading(path):
+    """The statistics file, or its gzipped copy ``path + '.gz'`` when only that exists: a
+    sweep keeps finished runs' statistics compressed beside its report (sweep.archive_run)."""
+    path = os.fspath(path)
+    if not os.path.exists(path) and os.path.exists(path + ".gz"):
+        return gzip.open(path + ".gz", "rt", encoding="ascii")
+    return open(path, encoding="ascii")
+
+
 def statistics_columns(path) -> list[StatisticsColumn]:
     """Column metadata (index, name, unit, description) from a statistics file header."""
     cols = []
-    with open(os.fspath(path), encoding="ascii") as fh:
+    with _open_for_reading(path) as fh:
         for line in fh:
             if not line.startswith("#"):
                 break
@@ -229,7 +239,7 @@ def read_statistics(path) -> StatisticsTable:
     cols = statistics_columns(path)
     names = [c.name for c in cols]
     rows = []
-    with open(path, encoding="ascii") as fh:
+    with _open_for_reading(path) as fh:
         for lineno, line in enumerate(fh, start=1):
             if line.startswith("#") or not line.strip():
                 continue

@@ -85,26 +85,19 @@ def test_initial_energy_rate_matches_the_induction_equation_on_a_grid():
     assert abs(rate0 - want) < 5e-3 * max(abs(want), 0.1), (rate0, want)
 
 
-def test_abc_eigenmode_seed_is_an_eigenfield_of_the_induction_equation():
-    """The sampled eigenmode (ics.magnetic.fourier_field of analysis.reference.abc_leading_mode)
-    against curl(v x B) + eta Lap B evaluated by FFT on a 32^3 grid, which is exact for these
-    band-limited fields (|k| <= 12, v x B <= 13 < 16): with f = f_r + i f_i the eigenfunction,
-    the operator maps f_r to gamma f_r - omega f_i inside the Galerkin truncation |k| <= 12."""
-    from cosmo_spmhd.analysis.reference import abc_leading_mode
+def _galerkin_residual(lattice, b, lam, velocity, eta, inside, n=32):
+    """max |curl(v x f_r) + eta Lap f_r - (gamma f_r - omega f_i)| over the truncation ``inside``
+    (a function of the grid wavevectors), relative to the largest coefficient, by FFT on an
+    n^3 grid, which is exact for band-limited fields whose v x B fits the grid."""
     from ics.magnetic import fourier_field
 
-    eta, a = 0.05, 1.0 / SQRT3
-    lattice, b, lam = abc_leading_mode(eta)
     assert abs(np.einsum("ij,ij->i", b, lattice).max()) < 1e-12  # solenoidal
-    n = 32
     pos = cubic_lattice(n, L) - 0.5 * L / n  # grid points j L / n
     fr = fourier_field(pos, lattice, b, L).reshape(n, n, n, 3)
     fi = fourier_field(pos, lattice, -1j * b, L).reshape(n, n, n, 3)
     x = np.arange(n) * L / n
     assert np.allclose(pos.reshape(n, n, n, 3)[:, 0, 0, 0], x)
-    X, Y, Z = np.meshgrid(x, x, x, indexing="ij")
-    v = np.stack([a * np.sin(Z) + a * np.cos(Y), a * np.sin(X) + a * np.cos(Z),
-                  a * np.sin(Y) + a * np.cos(X)], axis=-1)
+    v = velocity(*np.meshgrid(x, x, x, indexing="ij"))
     k1 = np.fft.fftfreq(n, 1.0 / n)
     K = np.stack(np.meshgrid(k1, k1, k1, indexing="ij"), axis=-1)
     K2 = (K ** 2).sum(-1)
@@ -115,6 +108,42 @@ def test_abc_eigenmode_seed_is_an_eigenfield_of_the_induction_equation():
     E = spectral(np.cross(v, fr))
     rhs = 1j * np.cross(K, E) - eta * K2[..., None] * spectral(fr)
     want = spectral(lam.real * fr - lam.imag * fi)
-    inside = K2 <= 144.0
-    res = np.abs(rhs - want)[inside].max() / np.abs(want).max()
+    keep = inside(K)
+    return np.abs(rhs - want)[keep].max() / np.abs(want).max()
+
+
+def test_abc_eigenmode_seed_is_an_eigenfield_of_the_induction_equation():
+    """The sampled eigenmode (ics.magnetic.fourier_field of analysis.reference.abc_leading_mode)
+    against curl(v x B) + eta Lap B (|k| <= 12, v x B <= 13 < 16): with f = f_r + i f_i the
+    eigenfunction, the operator maps f_r to gamma f_r - omega f_i inside |k| <= 12."""
+    from cosmo_spmhd.analysis.reference import abc_leading_mode
+
+    eta, a = 0.05, 1.0 / SQRT3
+    lattice, b, lam = abc_leading_mode(eta)
+
+    def velocity(X, Y, Z):
+        return np.stack([a * np.sin(Z) + a * np.cos(Y), a * np.sin(X) + a * np.cos(Z),
+                         a * np.sin(Y) + a * np.cos(X)], axis=-1)
+
+    res = _galerkin_residual(lattice, b, lam, velocity, eta, lambda K: (K ** 2).sum(-1) <= 144.0)
+    assert res < 1e-8, res
+
+
+def test_roberts_eigenmode_seed_is_an_eigenfield_with_the_leading_growth_rate():
+    """roberts_leading_mode: kz = 1, |m|, |n| <= 12, a real eigenvalue equal to the reference's
+    growth rate, and an eigenfield of the induction equation inside the square truncation."""
+    from cosmo_spmhd.analysis.reference import roberts_growth_rate, roberts_leading_mode
+
+    eta = 0.15
+    lattice, b, lam = roberts_leading_mode(eta)
+    assert np.all(lattice[:, 2] == 1) and np.abs(lattice[:, :2]).max() == 12
+    assert lam.imag == 0.0 and abs(lam.real - roberts_growth_rate(eta)) < 1e-12
+    assert abs(lam.real - 0.0384) < 5e-5  # docs/reference_solver.md
+
+    def velocity(X, Y, Z):
+        return np.stack([np.sin(X) * np.cos(Y), -np.cos(X) * np.sin(Y),
+                         math.sqrt(2.0) * np.sin(X) * np.sin(Y)], axis=-1)
+
+    res = _galerkin_residual(lattice, b, lam, velocity, eta,
+                             lambda K: (np.abs(K[..., 0]) <= 12) & (np.abs(K[..., 1]) <= 12))
     assert res < 1e-8, res

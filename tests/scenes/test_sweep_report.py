@@ -69,6 +69,17 @@ workers = 1
     assert len(bad) == 1 and "| no |" in bad[0]
     assert "Runs that stopped" in report and "particle id" in report
 
+    # The finished run is archived beside the report (no snapshots): with the output
+    # directories lost, the sweep neither redoes it nor changes its row.
+    kept = tmp_path / "rep" / "runs" / "dt_min1e-09"
+    assert sorted(p.name for p in kept.iterdir()) == ["DONE", "run_info.json", "statistics.txt.gz"]
+    import shutil
+    shutil.rmtree(tmp_path / "out")
+    assert main_report([str(sweep)]) == 0
+    assert not (tmp_path / "out" / "dt_min1e-09").exists()
+    again = (tmp_path / "rep" / "report.md").read_text()
+    assert [ln for ln in again.splitlines() if ln.startswith("| 1e-09 |")] == row
+
 
 def test_ideal_run_reports_its_growth_without_a_reference(tmp_path, capsys):
     """eta = 0 has no spectral reference: the run ends normally and says so."""

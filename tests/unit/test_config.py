@@ -298,6 +298,16 @@ def test_abc_eigenmode_seed_requires_the_abc_flow():
     assert s["InitialConditions"].magnetic_field == "abc_eigenmode"
 
 
+def test_roberts_eigenmode_seed_requires_the_roberts_flow():
+    seed = "[InitialConditions]\nmagnetic_field = 'roberts_eigenmode'\n"
+    abc = "[PrescribedVelocity]\nflow = 'abc'\n"
+    issue = only_issue(errors_of(MINIMAL + abc + seed), "check")
+    assert_names(str(issue), "magnetic_field = 'roberts_eigenmode'", "PrescribedVelocity:flow = 'roberts'")
+    roberts = "[PrescribedVelocity]\nflow = 'roberts'\n"
+    s = load_scene_text(MINIMAL + roberts + seed + "[MHD]\nresistive_eta = 0.15\n")
+    assert s["InitialConditions"].magnetic_field == "roberts_eigenmode"
+
+
 def test_time_end_after_time_begin():
     err = errors_of("[TimeIntegration]\ntime_begin = 3.0\ntime_end = 2.0\n")
     issue = only_issue(err, "check")

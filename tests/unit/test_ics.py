@@ -268,7 +268,7 @@ def test_normalise_and_errors():
     with pytest.raises(ValueError, match="needs its mode"):
         make_magnetic_field("abc_eigenmode", pos, m, m, None, None, None, L, B_rms_target=1.0)
     assert set(KINDS) == {"beltrami", "random_potential", "random_potential_no_bulk",
-                          "random_field", "abc_eigenmode", "none"}
+                          "random_field", "abc_eigenmode", "roberts_eigenmode", "none"}
 
 
 def test_tube_field_width_gives_a_tanh_reversal_at_both_interfaces(tmp_path):
