@@ -196,6 +196,14 @@ def _execute_locked(run: Run, out: Path, threads: int, log) -> Path:
     return out
 
 
+def finished_dir(run: Run, root: Path, archive: Path) -> Path:
+    """The run's output directory, or its archived copy once the output is gone."""
+    out, kept = run.output(root), Path(archive) / run.name
+    if not (out / "DONE").exists() and (kept / "DONE").exists():
+        return kept
+    return out
+
+
 def execute_all(runs: list[Run], root: Path, workers: int = 2, threads: int = 1,
                 archive: Path | None = None) -> list[Path]:
     with ThreadPoolExecutor(max_workers=workers) as pool:
@@ -235,12 +243,7 @@ class Sweep:
         return self.report / "runs"
 
     def run_dir(self, run: Run) -> Path:
-        """The run's output directory, or its archived copy once the output is gone."""
-        out = run.output(self.output)
-        kept = self.archive / run.name
-        if not (out / "DONE").exists() and (kept / "DONE").exists():
-            return kept
-        return out
+        return finished_dir(run, self.output, self.archive)
 
     def archive_finished(self) -> None:
         """Archive every finished run not archived yet (runs finished by an older sweep)."""

@@ -6,7 +6,9 @@
         [--average 30 70] [--maps] [--report-only]
 
 Every (n_side, eta, cleaning) run of the random-seed scene `roberts_random.toml` goes to
-t = 75 (the time of the paper's Fig. 11) and is resumable. The statistics are averaged in
+t = 75 (the time of the paper's Fig. 11) and is resumable; a finished run is archived
+(statistics, no snapshots) under results/<tag>/runs/, so the sweep can go on in a later sitting
+after the outputs are gone (--maps needs the snapshots). The statistics are averaged in
 time over ``--average`` (the paper's [30, 70] for Fig. 6): <OW> (volume-weighted over the
 particles where OW is finite), <R0> without the noise cut (Fig. 6) and with it, and the
 volume-filling fraction of R0c > 0.1. The report (results/<tag>/metrics.md, metrics.csv,
@@ -33,7 +35,7 @@ import numpy as np
 HERE = Path(__file__).resolve().parent
 sys.path.insert(0, str(HERE.parent))
 
-from sweep_tools import Run, execute_all, wall_seconds  # noqa: E402
+from sweep_tools import Run, execute_all, finished_dir, wall_seconds  # noqa: E402
 
 from cosmo_spmhd.analysis.work_precision import loglog_slope  # noqa: E402
 from cosmo_spmhd.config import load_scene  # noqa: E402
@@ -107,12 +109,15 @@ def main() -> int:
                 over += (NO_CLEANING if c == "off" else []) + a.set
                 runs.append(Run(run_name(n, eta, c), SCENE, over))
     runs.sort(key=lambda r: -int(r.name.split("_")[0][1:]))
+    # Finished runs are kept (statistics, no snapshots) beside the report, which can then be
+    # rebuilt, and the sweep continued, after the outputs are gone.
+    archive = HERE / "results" / a.tag / "runs"
     if not a.report_only:
-        execute_all(runs, root, workers=a.workers)
+        execute_all(runs, root, workers=a.workers, archive=archive)
     res_eta = load_scene(SCENE, overrides=a.set)["SPH"].resolution_eta
     rows = []
     for run in runs:
-        out = run.output(root)
+        out = finished_dir(run, root, archive)
         n, eta, c = (int(run.name.split("_")[0][1:]), float(run.name.split("_eta")[1].split("_")[0]),
                      run.name.rsplit("clean", 1)[1])
         try:
