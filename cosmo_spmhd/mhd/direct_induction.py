@@ -372,3 +372,26 @@ def induction_pass(kid, gamma, pos, vel, mass, h, rho, omega, B, psi, c_h, psi_h
             lapB[a, 0] = lx
             lapB[a, 1] = ly
             lapB[a, 2] = lz
+
+
+def rates_on_load(load, B, v, *, eta=0.0, psi=None, c_h=1.0, psi_hat=None, alpha_B=0.0,
+                  sigma_h=1.0, sigma_divv=0.5, sigma_p=1.0, corrected=False, mu0=1.0,
+                  omega_floor=0.0, normalised_laplacian=False) -> dict:
+    """Every output of one induction pass over a prepared load (``particle_load.prepare_load``)
+    for the field ``B`` and velocities ``v``, metric terms included, as a dict of arrays:
+    the physics tests and the diagnostics under runs/ evaluate the scheme's operators with it."""
+    n = load.pos.shape[0]
+    psi = np.zeros(n) if psi is None else psi
+    psi_hat = psi / c_h if psi_hat is None else psi_hat
+    out = {k: np.zeros((n, 3)) for k in ("dBr_dt", "curlB", "grad1", "str", "ded", "ohm", "ar",
+                                          "f_mag", "lapB")}
+    out.update({k: np.zeros(n) for k in ("dpsi_hat_dt", "divB", "divv", "dh_dt", "v_sig",
+                                       "diff_rate")})
+    k = load.kernel
+    induction_pass(k.kid, k.gamma, load.pos, np.ascontiguousarray(v), load.mass, load.h, load.rho,
+                   load.omega, np.ascontiguousarray(B), psi, np.full(n, c_h), psi_hat, load.box,
+                   load.pairs.offsets, load.pairs.nbr, eta, alpha_B, sigma_h, sigma_divv, sigma_p, corrected,
+                   out["dBr_dt"], out["dpsi_hat_dt"], out["divB"], out["curlB"], out["divv"], out["dh_dt"],
+                   out["grad1"], out["v_sig"], out["diff_rate"], out["str"], out["ded"], out["ohm"], out["ar"],
+                   mu0, out["f_mag"], out["lapB"], omega_floor, normalised_laplacian)
+    return out
