@@ -490,7 +490,27 @@ def roberts_initial_value_brms(field, eta, t, nmax=None, v0=1.0, w0=math.sqrt(2.
     return np.sqrt(power)
 
 
-def roberts_leading_mode(eta, kz=1, nmax=None, v0=1.0, w0=math.sqrt(2.0)):
+def _field_coefficients(vec, kphys):
+    """Fourier coefficients b_k (M, 3) of a field given in the solenoidal basis of kphys."""
+    e1, e2 = _solenoidal_basis(kphys)
+    return vec[0::2, None] * e1 + vec[1::2, None] * e2
+
+
+def _adjoint_field(mat, lam, kphys, b):
+    """The left eigenvector at ``lam`` as a field w (M, 3), normalised to sum conj(w) . b = 1.
+
+    In the orthonormal solenoidal basis the field inner product is the coefficient one, so
+    w is the eigenvector of mat^H at conj(lam). First-order perturbation theory for this
+    non-normal operator weights an operator error dL by w: d lam = <w, dL b> / <w, b>
+    (analysis.mode_rates)."""
+    mu, vec = scipy.sparse.linalg.eigs(mat.conj().T.tocsc(), k=1, sigma=np.conj(lam), tol=1e-12)
+    if abs(mu[0] - np.conj(lam)) > 1e-8 * max(1.0, abs(lam)):
+        raise RuntimeError(f"adjoint mode: found {mu[0]}, expected {np.conj(lam)}")
+    w = _field_coefficients(vec[:, 0], kphys)
+    return w / np.conj(np.sum(np.conj(w) * b))
+
+
+def roberts_leading_mode(eta, kz=1, nmax=None, v0=1.0, w0=math.sqrt(2.0), adjoint=False):
     """The leading eigenmode of Roberts flow I at vertical wavenumber ``kz`` (box 2 pi, k0 = 1).
 
     Returns (lattice, b, lam) as :func:`abc_leading_mode`: integer wavevectors (m, n, kz),
@@ -499,29 +519,33 @@ def roberts_leading_mode(eta, kz=1, nmax=None, v0=1.0, w0=math.sqrt(2.0)):
     grows as exp(gamma t) from t = 0. The Beltrami seed (eq. 39) puts two thirds of its
     energy at kz = 0, which decays for ~15 time units before the growth rate is the
     eigenvalue's; seeded with the mode, a run measures the eigenvalue from its first units.
+    With ``adjoint`` a fourth item is the adjoint mode w on the same lattice
+    (``_adjoint_field``).
     """
     nmax = roberts_default_nmax(eta / v0) if nmax is None else int(nmax)
     lam = complex(roberts_eigenvalues(eta, kz=kz, nmax=nmax, v0=v0, w0=w0, n_modes=1)[0])
     best = None
     for parity in (0, 1):
-        mat = roberts_operator(eta, kz=kz, nmax=nmax, v0=v0, w0=w0, parity=parity)
-        mu, vec = scipy.sparse.linalg.eigs(mat.tocsc().astype(complex), k=1, sigma=lam, tol=1e-12)
+        mat = roberts_operator(eta, kz=kz, nmax=nmax, v0=v0, w0=w0, parity=parity).tocsc().astype(complex)
+        mu, vec = scipy.sparse.linalg.eigs(mat, k=1, sigma=lam, tol=1e-12)
         if best is None or abs(mu[0] - lam) < abs(best[0] - lam):
-            best = (mu[0], vec[:, 0], parity)
-    mu, v, parity = best
+            best = (mu[0], vec[:, 0], parity, mat)
+    mu, v, parity, mat = best
     if abs(mu - lam) > 1e-8 * max(1.0, abs(lam)):
         raise RuntimeError(f"Roberts eigenmode at eta = {eta}: found {mu}, expected {lam}")
     lattice, kphys = _roberts_lattice(nmax, kz, 1.0, parity)
     lattice = lattice.copy()
     lattice[:, 2] = int(round(kz))
-    e1, e2 = _solenoidal_basis(kphys)
-    b = v[0::2, None] * e1 + v[1::2, None] * e2
+    b = _field_coefficients(v, kphys)
     # Every wavevector has kz > 0, so Re of the mode never mixes k with -k: its shape and
     # B_rms are those of the complex mode whatever its phase.
     b /= math.sqrt(float((np.abs(b) ** 2).sum()))
-    for arr in (lattice, b):
+    out = [lattice, b, lam]
+    if adjoint:
+        out.append(_adjoint_field(mat, lam, kphys, b))
+    for arr in out[:2] + out[3:]:
         arr.setflags(write=False)
-    return lattice, b, lam
+    return tuple(out)
 
 
 @functools.lru_cache(maxsize=1024)
@@ -1031,7 +1055,7 @@ def abc_eigenvalues(eta, A=1 / SQRT3, B=1 / SQRT3, C=1 / SQRT3, nmax=None,
 
 @functools.lru_cache(maxsize=16)
 @_blas_limited
-def abc_leading_mode(eta, A=1 / SQRT3, B=1 / SQRT3, C=1 / SQRT3, nmax=None):
+def abc_leading_mode(eta, A=1 / SQRT3, B=1 / SQRT3, C=1 / SQRT3, nmax=None, adjoint=False):
     """The leading zero-mean eigenmode of the ABC induction operator (box 2 pi, k0 = 1).
 
     Returns (lattice, b, lam): integer wavevectors (M, 3), complex Fourier coefficients
@@ -1041,7 +1065,8 @@ def abc_leading_mode(eta, A=1 / SQRT3, B=1 / SQRT3, C=1 / SQRT3, nmax=None):
     oscillatory mode the real field is Re of the complex one, whose B_rms then oscillates
     at twice the frequency. A seed that is the exact mode has no transient, so a run
     started from it measures the numerical growth-rate error from its first time units
-    (runs/abc_flow/eigenmode_error.py).
+    (runs/abc_flow/eigenmode_error.py). With ``adjoint`` a fourth item is the adjoint
+    mode w on the same lattice (``_adjoint_field``).
     """
     urms = math.sqrt(A * A + B * B + C * C)
     nmax = abc_default_nmax(urms / eta) if nmax is None else int(nmax)
@@ -1053,13 +1078,14 @@ def abc_leading_mode(eta, A=1 / SQRT3, B=1 / SQRT3, C=1 / SQRT3, nmax=None):
     mu, vec = scipy.sparse.linalg.eigs(mat, k=1, sigma=lam, tol=1e-12)
     if abs(mu[0] - lam) > 1e-8 * max(1.0, abs(lam)):
         raise RuntimeError(f"ABC eigenmode at eta = {eta}: found {mu[0]}, expected {lam}")
-    e1, e2 = _solenoidal_basis(lattice.astype(float))
-    v = vec[:, 0]
-    b = v[0::2, None] * e1 + v[1::2, None] * e2
+    b = _field_coefficients(vec[:, 0], lattice.astype(float))
     b /= math.sqrt(float((np.abs(b) ** 2).sum()))
-    for arr in (lattice, b):
+    out = [lattice, b, lam]
+    if adjoint:
+        out.append(_adjoint_field(mat, lam, lattice.astype(float), b))
+    for arr in out[:2] + out[3:]:
         arr.setflags(write=False)
-    return lattice, b, lam
+    return tuple(out)
 
 
 def abc_growth_rate_and_frequency(eta, **kw):

@@ -4,6 +4,7 @@ evaluation of curl(v x B) + eta Lap B that shares nothing with the Galerkin oper
 import math
 
 import numpy as np
+import pytest
 
 from cosmo_spmhd.analysis.initial_value import abc_continuation, particle_fourier_coefficients
 from cosmo_spmhd.analysis.reference import SQRT3, _abc_lattice
@@ -147,3 +148,30 @@ def test_roberts_eigenmode_seed_is_an_eigenfield_with_the_leading_growth_rate():
     res = _galerkin_residual(lattice, b, lam, velocity, eta,
                              lambda K: (np.abs(K[..., 0]) <= 12) & (np.abs(K[..., 1]) <= 12))
     assert res < 1e-8, res
+
+
+@pytest.mark.parametrize("flow", ["roberts", "abc"])
+def test_adjoint_mode_gives_the_first_order_eigenvalue_shift(flow):
+    """With the adjoint mode w (normalised <w, v> = 1) first-order perturbation theory must
+    give d lam / d eta = <w, Lap v> / <w, v> exactly in the Galerkin space: the weight that
+    analysis.mode_rates applies to the scheme's operator error on particles."""
+    from cosmo_spmhd.analysis import reference as R
+    from cosmo_spmhd.analysis.mode_rates import first_order_shift
+
+    if flow == "roberts":
+        eta, de = 0.15, 1e-4
+        lattice, b, lam, w = R.roberts_leading_mode(eta, adjoint=True)
+
+        def lam_of(e):
+            return complex(R.roberts_eigenvalues(e, n_modes=1)[0])
+    else:
+        eta, de = 0.0625, 1e-5
+        lattice, b, lam, w = R.abc_leading_mode(eta, adjoint=True)
+
+        def lam_of(e):
+            return complex(R.abc_eigenvalues(e, n_modes=2)[0])
+    assert abs(np.sum(np.conj(w) * b) - 1.0) < 1e-12
+    k2 = (lattice ** 2).sum(axis=1)[:, None]
+    predicted = first_order_shift(w, -k2 * b, b, np.ones(len(b)))
+    measured = (lam_of(eta + de) - lam_of(eta - de)) / (2 * de)
+    assert abs(predicted - measured) < 1e-6 * abs(measured), (predicted, measured)
