@@ -136,7 +136,10 @@ def archive_run(out: Path, dest: Path) -> Path:
     dest.mkdir(parents=True, exist_ok=True)
     stats = out / "statistics.txt"
     tmp = dest / "statistics.txt.gz.tmp"
-    with open(stats, "rb") as src, gzip.open(tmp, "wb", compresslevel=9) as dst:
+    # No name or time in the gzip header: the same run archived for several reports is
+    # byte-identical, so the repository stores it once.
+    with open(stats, "rb") as src, open(tmp, "wb") as raw, \
+            gzip.GzipFile(filename="", mode="wb", fileobj=raw, compresslevel=9, mtime=0) as dst:
         shutil.copyfileobj(src, dst)
     os.replace(tmp, dest / "statistics.txt.gz")
     for name in (RECORD, "DONE"):
