@@ -156,7 +156,7 @@ def execute(run: Run, root: Path, threads: int = 1, log=print, archive: Path | N
     if kept is not None and (kept / "DONE").exists():
         return kept
     if done.exists():
-        return out if kept is None else archive_run(out, kept)
+        return out if kept is None else _keep(out, kept)
     out.mkdir(parents=True, exist_ok=True)
     if not _take_lock(out):
         log(f"[{run.name}] skipped: another sweep is running it ({(out / LOCK).read_text().strip()})")
@@ -165,8 +165,8 @@ def execute(run: Run, root: Path, threads: int = 1, log=print, archive: Path | N
         _execute_locked(run, out, threads, log)
     finally:
         (out / LOCK).unlink(missing_ok=True)
-    if kept is not None and done.exists():
-        archive_run(out, kept)
+    if kept is not None:
+        _keep(out, kept)
     return out
 
 
@@ -197,6 +197,13 @@ def _execute_locked(run: Run, out: Path, threads: int, log) -> Path:
     done.write_text(f"{wall:.1f}\n")
     log(f"[{run.name}] done in {wall:.0f} s")
     return out
+
+
+def _keep(out: Path, kept: Path) -> Path:
+    """Archive the run at ``out`` into ``kept`` if it has finished and is not archived yet."""
+    if (out / "DONE").exists() and not (kept / "DONE").exists():
+        archive_run(out, kept)
+    return kept
 
 
 def finished_dir(run: Run, root: Path, archive: Path) -> Path:
@@ -251,9 +258,7 @@ class Sweep:
     def archive_finished(self) -> None:
         """Archive every finished run not archived yet (runs finished by an older sweep)."""
         for run in self.runs():
-            out, kept = run.output(self.output), self.archive / run.name
-            if (out / "DONE").exists() and not (kept / "DONE").exists():
-                archive_run(out, kept)
+            _keep(run.output(self.output), self.archive / run.name)
 
     def runs(self) -> list[Run]:
         keys = list(self.grid)

@@ -45,12 +45,6 @@ def first_order_shift(w: np.ndarray, dLv: np.ndarray, v: np.ndarray, weight: np.
     return complex(num / den)
 
 
-def _complex_field(pos, lattice, c, box):
-    from ics.magnetic import fourier_field
-
-    return fourier_field(pos, lattice, c, box) + 1j * fourier_field(pos, lattice, -1j * c, box)
-
-
 def _exact_stretching(flow, pos: np.ndarray, B: np.ndarray, box: float, step: float = 1e-5):
     """(B . grad) v at the particles by a central difference of the flow along B."""
     norm = np.linalg.norm(B, axis=1)
@@ -74,8 +68,10 @@ def eigenvalue_shift(load, flow, lattice: np.ndarray, b: np.ndarray, w: np.ndarr
     vel = flow.velocities(pos)
     d_str = np.zeros((pos.shape[0], 3), dtype=complex)
     d_ohm = np.zeros_like(d_str)
+    v = np.zeros_like(d_str)
     for part, coef in ((1.0, b), (1j, -1j * b)):
-        B = fourier_field(pos, lattice, coef, box)
+        B = fourier_field(pos, lattice, coef, box)  # Re v, then Im v
+        v += part * B
         r = rates_on_load(load, B, vel, eta=eta, corrected=corrected, sigma_h=0.0, sigma_p=0.0,
                           sigma_divv=0.0, normalised_laplacian=normalised_laplacian,
                           omega_floor=omega_floor)
@@ -85,7 +81,6 @@ def eigenvalue_shift(load, flow, lattice: np.ndarray, b: np.ndarray, w: np.ndarr
         exact_ohm = eta * fourier_field(pos, lattice, -k2[:, None] * coef, box)
         d_ohm += part * (rho[:, None] * r["ohm"] - exact_ohm)
     V = load.mass / rho
-    v = _complex_field(pos, lattice, b, box)
-    wf = _complex_field(pos, lattice, w, box)
+    wf = fourier_field(pos, lattice, w, box) + 1j * fourier_field(pos, lattice, -1j * w, box)
     return EigenvalueShift(stretching=first_order_shift(wf, d_str, v, V),
                            ohmic=first_order_shift(wf, d_ohm, v, V))

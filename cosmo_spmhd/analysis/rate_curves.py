@@ -208,12 +208,9 @@ def plot_brms(sweep, scene, out: Path) -> Path | None:
 
     series = []
     for run in sweep.runs():
-        path = sweep.run_dir(run) / "statistics.txt"
-        if not (path.exists() or path.with_suffix(".txt.gz").exists()):
-            continue
         try:
-            s = read_statistics(path)
-        except (ValueError, KeyError):
+            s = read_statistics(sweep.run_dir(run) / "statistics.txt")
+        except (FileNotFoundError, ValueError, KeyError):
             continue
         t, b = np.asarray(s["t"], float), np.asarray(s["B_rms"], float)
         if t.size < 2 or not b[0] > 0:
