@@ -83,6 +83,81 @@ def _snapshot_kernel(snap) -> str:
     return name.decode() if isinstance(name, bytes) else str(name)
 
 
+def _text(value):
+    return value.decode() if isinstance(value, bytes) else value
+
+
+def _slice_image(snap, field: str, component, axis: str, at: float, npix: int,
+                 normalise_rms: bool):
+    """One slice of ``field`` as an image (u along the first in-plane axis), its label, and
+    the in-plane vector components for streamlines (None for scalars)."""
+    f = snap.fields
+    if field not in f:
+        raise ValueError(f"field {field!r} is not in the snapshot; allowed: {sorted(f)}")
+    values = np.asarray(f[field], dtype=np.float64)
+    vector = values.ndim == 2 and values.shape[1] == 3
+    box = np.asarray(snap.box_size, dtype=np.float64)
+    grid, _, (u_ax, v_ax) = slice_field(f["pos"], f["h"], f["mass"], f["rho"], values, box,
+                                        _snapshot_kernel(snap), axis, at, npix)
+    label = field
+    if vector:
+        if component in (None, "norm"):
+            img = np.linalg.norm(grid, axis=2)
+            label = f"|{field}|"
+        else:
+            img = grid[:, :, _AXES[component]]
+            label = f"{field}_{component}"
+    else:
+        img = grid[:, :, 0]
+    if normalise_rms:
+        V = f["mass"] / f["rho"]
+        v2 = (values ** 2).reshape(len(V), -1).sum(axis=1)
+        img = img / math.sqrt((V * v2).sum() / V.sum())
+        label += " / rms"
+    if field in _LOG_FIELDS:
+        img = np.where(img > 0, img, np.nan)
+    stream = (grid[:, :, u_ax], grid[:, :, v_ax]) if vector else None
+    signed = not (field in _LOG_FIELDS or (vector and component in (None, "norm")))
+    return img, label, stream, signed, (u_ax, v_ax), box
+
+
+def _colour_scale(images, log: bool, signed: bool) -> dict:
+    """Keyword arguments of imshow shared by ``images`` (one scale for a column of panels)."""
+    if log:
+        from matplotlib.colors import LogNorm
+
+        allv = np.concatenate([i[np.isfinite(i)].ravel() for i in images] + [np.empty(0)])
+        lo = float(np.percentile(allv, 1)) if allv.size else 1e-6
+        hi = float(allv.max()) if allv.size else 1.0
+        return dict(norm=LogNorm(vmin=max(lo, 1e-6), vmax=max(hi, 10 * max(lo, 1e-6))),
+                    cmap="viridis")
+    lim = max(float(np.nanmax(np.abs(i))) for i in images)
+    if signed and lim > 0:
+        return dict(vmin=-lim, vmax=lim, cmap="RdBu_r")
+    return dict(cmap="viridis")
+
+
+def _draw(ax, img, stream, box, axes_uv, scale: dict):
+    u_ax, v_ax = axes_uv
+    npix = img.shape[0]
+    im = ax.imshow(img.T, origin="lower", extent=(0, box[u_ax], 0, box[v_ax]), **scale)
+    if stream is not None:
+        u = (np.arange(npix) + 0.5) * box[u_ax] / npix
+        v = (np.arange(npix) + 0.5) * box[v_ax] / npix
+        ax.streamplot(u, v, stream[0].T, stream[1].T, color="k", linewidth=0.5, density=1.0,
+                      arrowsize=0.6)
+    names = "xyz"
+    ax.set_xlabel(names[u_ax])
+    ax.set_ylabel(names[v_ax])
+    return im
+
+
+def _run_caption(snap) -> str:
+    p = snap.parameters
+    return (f"N = {_text(p.get('InitialConditions:n_side', '?'))}^3, "
+            f"eta = {_text(p.get('MHD:resistive_eta', '?'))}, t = {snap.time:.3g}")
+
+
 def render_map(snapshot: str, field: str, *, component: str | None = None, axis: str = "z",
                at: float = 0.05, npix: int = 200, normalise_rms: bool = False,
                out: str | None = None) -> Path:
@@ -94,69 +169,56 @@ def render_map(snapshot: str, field: str, *, component: str | None = None, axis:
     from ..io.snapshot import read_snapshot
 
     snap = read_snapshot(snapshot)
-    f = snap.fields
-    if field not in f:
-        raise ValueError(f"field {field!r} is not in {snapshot}; allowed: {sorted(f)}")
-    values = np.asarray(f[field], dtype=np.float64)
-    vector = values.ndim == 2 and values.shape[1] == 3
-    box = np.asarray(snap.box_size, dtype=np.float64)
-    grid, unity, (u_ax, v_ax) = slice_field(f["pos"], f["h"], f["mass"], f["rho"], values, box,
-                                            _snapshot_kernel(snap), axis, at, npix)
-    label = field
-    if vector:
-        if component in (None, "norm"):
-            img = np.linalg.norm(grid, axis=2)
-            label = f"|{field}|"
-        else:
-            c = _AXES[component]
-            img = grid[:, :, c]
-            label = f"{field}_{component}"
-    else:
-        img = grid[:, :, 0]
-    if normalise_rms:
-        V = f["mass"] / f["rho"]
-        v2 = (values ** 2).reshape(len(V), -1).sum(axis=1)
-        rms = math.sqrt((V * v2).sum() / V.sum())
-        img = img / rms
-        label += " / rms"
-    extent = (0, box[u_ax], 0, box[v_ax])
+    try:
+        img, label, stream, signed, axes_uv, box = _slice_image(snap, field, component, axis,
+                                                                at, npix, normalise_rms)
+    except ValueError as err:
+        raise ValueError(f"{snapshot}: {err}") from None
     fig, ax = plt.subplots(figsize=(6.2, 5.2))
-    kw = {}
-    if field in _LOG_FIELDS:
-        from matplotlib.colors import LogNorm
-
-        pos_img = np.where(img > 0, img, np.nan)
-        lo = np.nanpercentile(pos_img, 1) if np.isfinite(pos_img).any() else 1e-6
-        kw["norm"] = LogNorm(vmin=max(lo, 1e-6), vmax=max(np.nanmax(pos_img), lo * 10))
-        img = pos_img
-    else:
-        lim = np.nanmax(np.abs(img)) if component not in (None, "norm") or not vector else None
-        if lim:
-            kw.update(vmin=-lim, vmax=lim)
-    im = ax.imshow(img.T, origin="lower", extent=extent, cmap="RdBu_r" if "vmin" in kw else "viridis",
-                   **kw)
+    im = _draw(ax, img, stream, box, axes_uv, _colour_scale([img], field in _LOG_FIELDS, signed))
     fig.colorbar(im, ax=ax, label=label)
-    if vector:
-        u = np.linspace(0, box[u_ax], npix, endpoint=False) + box[u_ax] / (2 * npix)
-        v = np.linspace(0, box[v_ax], npix, endpoint=False) + box[v_ax] / (2 * npix)
-        ax.streamplot(u, v, grid[:, :, u_ax].T, grid[:, :, v_ax].T, color="k", linewidth=0.5,
-                      density=1.0, arrowsize=0.6)
-    names = "xyz"
-    ax.set_xlabel(names[u_ax])
-    ax.set_ylabel(names[v_ax])
-    p = snap.parameters
-    eta = p.get("MHD:resistive_eta", "?")
-    n_side = p.get("InitialConditions:n_side", "?")
-    eta = eta.decode() if isinstance(eta, bytes) else eta
-    n_side = n_side.decode() if isinstance(n_side, bytes) else n_side
-    ax.set_title(f"{Path(snapshot).name}: {label} at {names[_AXES[axis]]} = {at:g} L\n"
-                 f"N = {n_side}^3, eta = {eta}, t = {snap.time:.3g}", fontsize=9)
+    ax.set_title(f"{Path(snapshot).name}: {label} at {axis} = {at:g} L\n{_run_caption(snap)}",
+                 fontsize=9)
     fig.tight_layout()
     path = Path(out) if out else Path(snapshot).with_name(
         f"{Path(snapshot).stem}_{field}{'_' + component if component else ''}_{axis}{at:g}.png")
     fig.savefig(path, dpi=110)
     plt.close(fig)
     return path
+
+
+def render_panels(snapshots: list[str], columns: list[tuple[str, str | None, bool]], out: str,
+                  *, axis: str = "z", at: float = 0.05, npix: int = 160,
+                  title: str = "") -> Path:
+    """A figure with one row per snapshot and one column per (field, component,
+    normalise_rms); each column shares one colour scale, so the rows compare directly
+    (the paper's Fig. 5, 7 and 11 layout)."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    from ..io.snapshot import read_snapshot
+
+    snaps = [read_snapshot(s) for s in snapshots]
+    cells = [[_slice_image(sn, f, c, axis, at, npix, norm) for f, c, norm in columns]
+             for sn in snaps]
+    nr, nc = len(snaps), len(columns)
+    fig, axs = plt.subplots(nr, nc, figsize=(3.9 * nc + 0.4, 3.3 * nr + 0.5), squeeze=False,
+                            layout="constrained")
+    for j, (field, _, _) in enumerate(columns):
+        imgs = [cells[i][j][0] for i in range(nr)]
+        scale = _colour_scale(imgs, field in _LOG_FIELDS, cells[0][j][3])
+        for i in range(nr):
+            img, label, stream, _, axes_uv, box = cells[i][j]
+            im = _draw(axs[i, j], img, stream, box, axes_uv, scale)
+            axs[i, j].set_title(f"{label}: {_run_caption(snaps[i])}", fontsize=8)
+        fig.colorbar(im, ax=list(axs[:, j]), label=cells[0][j][1], shrink=0.9, pad=0.02)
+    if title:
+        fig.suptitle(f"{title} (slice {axis} = {at:g} L)", fontsize=10)
+    fig.savefig(out, dpi=100)
+    plt.close(fig)
+    return Path(out)
 
 
 def render_timeseries(output_dir: str, columns: list[str], *, log: bool = False,

@@ -19,8 +19,12 @@ ow_vs_eta.png, r0_vs_eta.png) gives
   the slope of ln<OW> against ln h (h^2 scaling means slope 2);
 * Table 1: the overwinding resistivity eta_min at which <OW> = 1 (log-log interpolation
   between the bracketing runs) next to eq. 48's h^2 v_rms / L_v and the paper's values;
-* with ``--maps``, B_y / B_rms and OW slices of the last snapshot of each cleaned run
-  (Fig. 5 and 11), written as maps_n<N>_eta<eta>_{By,OW}.png.
+* with ``--maps`` (the snapshots must still be there), the paper's map figures from the
+  cleaned runs: fig5_By.png (B_y / B_rms at t = 50, eta = 0.01 at each resolution and
+  eta = 0), fig7_R0_R2.png (R0 and R2 with the noise cut, t = 75) and fig11_By_OW.png,
+  and ow_factors.md: eq. 52's three factors at t = 75 on each cleaned run.
+
+eta = 0 runs (Fig. 5 and 7) enter the table and the maps but not the fits.
 """
 from __future__ import annotations
 
@@ -29,6 +33,7 @@ import csv
 import math
 import sys
 from pathlib import Path
+from typing import NamedTuple
 
 import numpy as np
 
@@ -51,8 +56,18 @@ V_RMS = 1.0
 NO_CLEANING = ["MHD:hyperbolic_dedner=0", "MHD:parabolic_dedner=0", "MHD:hyperbolic_dedner_divv=0"]
 
 
-def run_name(n: int, eta: float, cleaning: str) -> str:
-    return f"n{n}_eta{eta:g}_clean{cleaning}"
+class Case(NamedTuple):
+    n: int
+    eta: float
+    cleaning: str
+    t_end: float = T_END
+
+    @property
+    def name(self) -> str:
+        # Runs stopped before the paper's t = 75 carry their end time in the name, so they
+        # never pass for (or resume as) the full-length run.
+        tail = "" if self.t_end == T_END else f"_t{self.t_end:g}"
+        return f"n{self.n}_eta{self.eta:g}_clean{self.cleaning}{tail}"
 
 
 def smoothing_length(n: int, resolution_eta: float, box: float = 2.0 * math.pi) -> float:
@@ -85,6 +100,24 @@ def crossing(etas, ows, level: float = 1.0) -> float:
     return float("nan")
 
 
+def best_decade(etas, products, tolerance: float = 0.3) -> str:
+    """The widest run of consecutive eta over which <OW> eta stays within ``tolerance``
+    (max/min - 1): eq. 53's 1/eta scaling holds there."""
+    best = None
+    for i in range(len(etas)):
+        for j in range(i + 1, len(etas)):
+            p = products[i:j + 1]
+            if p.max() / p.min() - 1 <= tolerance and (
+                    best is None or etas[j] / etas[i] > etas[best[1]] / etas[best[0]]):
+                best = (i, j)
+    if best is None:
+        return f"no two neighbouring eta within {100 * tolerance:.0f} %"
+    i, j = best
+    p = products[i:j + 1]
+    return (f"within {100 * (p.max() / p.min() - 1):.0f} % over eta {etas[i]:g}-{etas[j]:g} "
+            f"(a factor {etas[j] / etas[i]:.3g})")
+
+
 def main() -> int:
     p = argparse.ArgumentParser()
     p.add_argument("--sizes", type=int, nargs="+", default=[16, 24, 32])
@@ -94,21 +127,27 @@ def main() -> int:
     p.add_argument("--tag", default="metrics")
     p.add_argument("--workers", type=int, default=2)
     p.add_argument("--average", type=float, nargs=2, default=[30.0, 70.0], metavar=("T0", "T1"))
+    p.add_argument("--t-end", type=float, default=T_END,
+                   help="end time of the runs (the paper's Fig. 11 is at t = 75); a shorter "
+                        "run needs a shorter --average window and is named apart")
     p.add_argument("--maps", action="store_true")
     p.add_argument("--report-only", action="store_true")
     a = p.parse_args()
-    if not a.average[0] < a.average[1] <= T_END:
-        p.error(f"--average {a.average}: need T0 < T1 <= {T_END:g}")
+    if not 0 < a.t_end <= T_END:
+        p.error(f"--t-end {a.t_end:g}: need 0 < t_end <= {T_END:g}")
+    if not a.average[0] < a.average[1] <= a.t_end:
+        p.error(f"--average {a.average}: need T0 < T1 <= t_end = {a.t_end:g}")
+    if any(eta < 0 for eta in a.etas):
+        p.error(f"--etas {a.etas}: resistivities must be >= 0")
     root = HERE / "output" / a.tag
+    cases = sorted((Case(n, eta, c, a.t_end) for n in a.sizes for eta in a.etas
+                    for c in a.cleaning), key=lambda k: -k.n)
     runs = []
-    for n in a.sizes:
-        for eta in a.etas:
-            for c in a.cleaning:
-                over = [f"InitialConditions:n_side={n}", f"MHD:resistive_eta={eta}",
-                        f"TimeIntegration:time_end={T_END}", "Snapshots:delta_time=25"]
-                over += (NO_CLEANING if c == "off" else []) + a.set
-                runs.append(Run(run_name(n, eta, c), SCENE, over))
-    runs.sort(key=lambda r: -int(r.name.split("_")[0][1:]))
+    for k in cases:
+        over = [f"InitialConditions:n_side={k.n}", f"MHD:resistive_eta={k.eta}",
+                f"TimeIntegration:time_end={k.t_end}", "Snapshots:delta_time=25"]
+        over += (NO_CLEANING if k.cleaning == "off" else []) + a.set
+        runs.append(Run(k.name, SCENE, over))
     # Finished runs are kept (statistics, no snapshots) beside the report, which can then be
     # rebuilt, and the sweep continued, after the outputs are gone.
     archive = HERE / "results" / a.tag / "runs"
@@ -116,10 +155,9 @@ def main() -> int:
         execute_all(runs, root, workers=a.workers, archive=archive)
     res_eta = load_scene(SCENE, overrides=a.set)["SPH"].resolution_eta
     rows = []
-    for run in runs:
+    for k, run in zip(cases, runs):
         out = finished_dir(run, root, archive)
-        n, eta, c = (int(run.name.split("_")[0][1:]), float(run.name.split("_eta")[1].split("_")[0]),
-                     run.name.rsplit("clean", 1)[1])
+        n, eta, c = k.n, k.eta, k.cleaning
         try:
             s = read_statistics(out / "statistics.txt")
         except (FileNotFoundError, ValueError) as err:
@@ -141,7 +179,8 @@ def main() -> int:
     out.mkdir(parents=True, exist_ok=True)
     write_report(rows, a, out)
     if a.maps:
-        write_maps(runs, root, out)
+        write_maps(cases, runs, root, out)
+        write_ow_factors(cases, runs, root, out, t=a.t_end)
     return 0
 
 
@@ -152,7 +191,7 @@ def write_report(rows, a, out: Path) -> None:
         w.writerows(rows)
     t0, t1 = a.average
     lines = [f"# Roberts flow I: divergence errors and the overwinding trigger ({a.tag})", "",
-             f"Scene `runs/roberts_flow/roberts_random.toml` to t = {T_END:g} with "
+             f"Scene `runs/roberts_flow/roberts_random.toml` to t = {a.t_end:g} with "
              f"{' '.join(a.set) or 'no further overrides'}; averages over t in [{t0:g}, {t1:g}] "
              "of the volume-weighted statistics (OW over the particles where it is finite). "
              "Cleaning off: sigma_h = sigma_p = div v coefficient = 0.", "",
@@ -162,28 +201,45 @@ def write_report(rows, a, out: Path) -> None:
         lines.append(f"| {r['n']}^3 | {r['eta']:g} | {r['cleaning']} | {r['OW']:.3g} | "
                      f"{r['OW'] * r['eta']:.3g} | {r['R0']:.3g} | {r['R0c']:.3g} | "
                      f"{r['R0c_gt0p1']:.3f} | {r['wall']:.0f} |")
-    clean = [r for r in rows if r["cleaning"] == "on"]
+    resistive = [r for r in rows if r["eta"] > 0]
+    clean = [r for r in resistive if r["cleaning"] == "on"]
     ns = sorted({r["n"] for r in clean})
     lines += ["", "## Eq. 53 scaling", ""]
-    for n in ns:
-        sel = sorted((r for r in clean if r["n"] == n), key=lambda r: r["eta"])
-        if len(sel) < 2:
-            continue
-        e = np.array([r["eta"] for r in sel])
-        ow = np.array([r["OW"] for r in sel])
-        prod = ow * e
-        lines.append(f"- {n}^3: slope d ln<OW> / d ln eta = {loglog_slope(e, ow)[0]:.2f} over eta "
-                     f"{e.min():g}-{e.max():g} (1/eta: -1); <OW> eta spread "
-                     f"{prod.min():.3g}-{prod.max():.3g} (max/min - 1 = "
-                     f"{100 * (prod.max() / prod.min() - 1):.0f} %)")
-    for eta in sorted({r["eta"] for r in clean}):
-        sel = sorted((r for r in clean if r["eta"] == eta), key=lambda r: r["n"])
-        if len(sel) < 2:
-            continue
-        h = np.array([r["h"] for r in sel])
-        ow = np.array([r["OW"] for r in sel])
-        lines.append(f"- eta = {eta:g}: slope d ln<OW> / d ln h = {loglog_slope(h, ow)[0]:.2f} over "
-                     f"{sel[0]['n']}^3-{sel[-1]['n']}^3 (h^2: 2)")
+    for c in ("off", "on"):
+        for n in sorted({r["n"] for r in resistive}):
+            sel = sorted((r for r in resistive if r["n"] == n and r["cleaning"] == c),
+                         key=lambda r: r["eta"])
+            if len(sel) < 2:
+                continue
+            e = np.array([r["eta"] for r in sel])
+            ow = np.array([r["OW"] for r in sel])
+            prod = ow * e
+            lines.append(f"- {n}^3, cleaning {c}: slope d ln<OW> / d ln eta = "
+                         f"{loglog_slope(e, ow)[0]:.2f} over eta {e.min():g}-{e.max():g} "
+                         f"(1/eta: -1); <OW> eta {prod.min():.3g}-{prod.max():.3g}; "
+                         f"{best_decade(e, prod)}")
+    for c in ("off", "on"):
+        for eta in sorted({r["eta"] for r in resistive}):
+            sel = sorted((r for r in resistive if r["eta"] == eta and r["cleaning"] == c),
+                         key=lambda r: r["n"])
+            if len(sel) < 2:
+                continue
+            h = np.array([r["h"] for r in sel])
+            ow = np.array([r["OW"] for r in sel])
+            lines.append(f"- eta = {eta:g}, cleaning {c}: slope d ln<OW> / d ln h = "
+                         f"{loglog_slope(h, ow)[0]:.2f} over {sel[0]['n']}^3-{sel[-1]['n']}^3 "
+                         "(h^2: 2)")
+    lines += ["", "## Fig. 6: averaged R0 (no noise cut) against eta", ""]
+    for n in sorted({r["n"] for r in rows}):
+        for c in ("on", "off"):
+            sel = sorted((r for r in rows if r["n"] == n and r["cleaning"] == c),
+                         key=lambda r: -r["eta"])
+            if sel:
+                lines.append(f"- {n}^3, cleaning {c}, eta = "
+                             + ", ".join(f"{r['eta']:g}: {r['R0']:.3g}" for r in sel)
+                             + (f"; largest at eta >= 3e-3: "
+                                f"{max(r['R0'] for r in sel if r['eta'] >= 3e-3):.3g}"
+                                if any(r["eta"] >= 3e-3 for r in sel) else ""))
     lines += ["", "## Table 1: overwinding resistivity (<OW> = 1)", "",
               "| N | h | eta_min measured | eq. 48 h^2 v_rms / L_v | paper (SWIFT DI) |",
               "|---|---|---|---|---|"]
@@ -205,6 +261,7 @@ def _plots(rows, out: Path) -> None:
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
+    rows = [r for r in rows if r["eta"] > 0]  # eta = 0 has no place on a log axis
     for key, fname, ylabel in (("OW", "ow_vs_eta.png", r"$\langle OW\rangle$"),
                                ("R0", "r0_vs_eta.png", r"$\langle R_0\rangle$ (no noise cut)")):
         fig, ax = plt.subplots(figsize=(6, 4.2))
@@ -231,20 +288,93 @@ def _plots(rows, out: Path) -> None:
         plt.close(fig)
 
 
-def write_maps(runs, root: Path, out: Path) -> None:
-    from cosmo_spmhd.analysis.maps import render_map
+def snapshot_at(run_dir: Path, t: float) -> Path | None:
+    """The run's snapshot nearest to time t (None when the run left none)."""
+    import h5py
 
-    for run in runs:
-        if not run.name.endswith("cleanon"):
+    best = None
+    for path in sorted(run_dir.glob("snapshot_*.hdf5")):
+        with h5py.File(path, "r") as f:
+            dt = abs(float(np.ravel(f["Header"].attrs["Time"])[0]) - t)
+        if best is None or dt < best[0]:
+            best = (dt, path)
+    return None if best is None else best[1]
+
+
+def ow_factors(snapshot: Path) -> dict:
+    """Eq. 52 split into its three factors on one snapshot, volume-weighted over the
+    particles with a finite OW: the induction-to-diffusion ratio |S_ind| / |S_diff|, the
+    angle factor (1 - cos) / 2 and the resolution factor h^2 |Laplacian B| / (2 |B|).
+    Where the induction balances the diffusion (ratio ~ 1, cos ~ -1) OW reduces to the
+    resolution factor, (k h)^2 / 2 for a field of wavenumber k, whatever eta is."""
+    from cosmo_spmhd.io.snapshot import read_snapshot
+
+    snap = read_snapshot(str(snapshot))
+    f = snap.fields
+    norm = lambda v: np.sqrt(np.einsum("ij,ij->i", v, v))  # noqa: E731
+    s_ind = f["ind_stretching"] + f["ind_dedner"]
+    s_diff = f["ind_ohmic"] + f["ind_artificial"]
+    a, d, absB = norm(s_ind), norm(s_diff), norm(f["B"])
+    ok = np.isfinite(f["OW"]) & (d > 0) & (a > 0) & (absB > 0)
+    vol = (f["mass"] / f["rho"])[ok]
+    mean = lambda x: float((vol * x[ok]).sum() / vol.sum())  # noqa: E731
+    cos = np.einsum("ij,ij->i", s_ind, s_diff) / np.where(ok, a * d, 1.0)
+    return dict(t=snap.time, OW=mean(f["OW"]), ratio=mean(a / np.where(ok, d, 1.0)),
+                angle=mean(0.5 * (1.0 - cos)),
+                resolution=mean(f["h"] ** 2 * norm(f["lapB"]) / (2.0 * np.where(ok, absB, 1.0))))
+
+
+def write_ow_factors(cases, runs, root: Path, out: Path, t: float = T_END) -> None:
+    lines = [f"# OW term by term on the snapshot nearest t = {t:g} (eq. 52), cleaned runs", "",
+             "Volume-weighted means over the particles with finite OW. ratio = |S_ind| / |S_diff|, "
+             "angle = (1 - cos(S_ind, S_diff)) / 2, resolution = h^2 |Laplacian B| / (2 |B|) "
+             "(= (k h)^2 / 2 for a field of wavenumber k). Where induction and diffusion balance, "
+             "OW is the resolution factor, independent of eta.", "",
+             "| run | t | <OW> | <ratio> | <angle> | <resolution> |", "|---|---|---|---|---|---|"]
+    for k, run in zip(cases, runs):
+        if k.cleaning != "on" or k.eta == 0:
             continue
-        snaps = sorted(run.output(root).glob("snapshot_*.hdf5"))
+        snap = snapshot_at(run.output(root), t)
+        if snap is None:
+            continue
+        r = ow_factors(snap)
+        lines.append(f"| {run.name} | {r['t']:.3g} | {r['OW']:.3g} | {r['ratio']:.3g} | "
+                     f"{r['angle']:.3g} | {r['resolution']:.3g} |")
+    if len(lines) > 6:
+        (out / "ow_factors.md").write_text("\n".join(lines) + "\n")
+        print("\n".join(lines))
+
+
+def write_maps(cases, runs, root: Path, out: Path) -> None:
+    """The paper's map figures from the cleaned runs' snapshots, at the times of its figures:
+    Fig. 5 (B_y / B_rms at t = 50, eta = 0.01 at each resolution, then eta = 0), Fig. 7 (R0
+    and R2 with the noise cut, same runs, t = 75) and Fig. 11 (B_y / B_rms and OW at t = 75:
+    the lowest resolution at eta = 0.0125 and 0.2, then the highest at 0.0125)."""
+    from cosmo_spmhd.analysis.maps import render_panels
+
+    cleaned = {}
+    for k, run in zip(cases, runs):
+        if k.cleaning == "on" and any(run.output(root).glob("snapshot_*.hdf5")):
+            cleaned[(k.n, k.eta)] = run.output(root)
+    if not cleaned:
+        print("maps: no snapshots of cleaned runs (the outputs are gone); none drawn")
+        return
+    ns = sorted({n for n, _ in cleaned})
+    by = ("B", "y", True)
+    series = [(n, 0.01) for n in ns if (n, 0.01) in cleaned]
+    series += [(n, 0.0) for n in ns[-1:] if (n, 0.0) in cleaned]
+    eleven = [k for k in ((ns[0], 0.0125), (ns[0], 0.2), (ns[-1], 0.0125)) if k in cleaned]
+    figures = [("fig5_By.png", series, 50.0, [by], "Fig. 5: B_y / B_rms, Roberts flow I"),
+               ("fig7_R0_R2.png", series, 75.0, [("R0_cut", None, False), ("R2_cut", None, False)],
+                "Fig. 7: R0 and R2 with the noise cut"),
+               ("fig11_By_OW.png", list(dict.fromkeys(eleven)), 75.0, [by, ("OW", None, False)],
+                "Fig. 11: B_y / B_rms and the overwinding trigger")]
+    for fname, keys, t, columns, title in figures:
+        snaps = [snapshot_at(cleaned[k], t) for k in keys]
         if not snaps:
+            print(f"maps: {fname} has no runs to draw")
             continue
-        stem = run.name.replace("_cleanon", "")
-        render_map(str(snaps[-1]), "B", component="y", normalise_rms=True,
-                   at=0.05, npix=160, out=str(out / f"maps_{stem}_By.png"))
-        render_map(str(snaps[-1]), "OW", at=0.05, npix=160,
-                   out=str(out / f"maps_{stem}_OW.png"))
+        print(render_panels([str(s) for s in snaps], columns, str(out / fname), title=title))
 
 
 if __name__ == "__main__":

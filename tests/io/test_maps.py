@@ -3,7 +3,7 @@ pixel grid; the map and time-series commands write PNG files from a real run."""
 import numpy as np
 import pytest
 
-from cosmo_spmhd.analysis.maps import render_map, render_timeseries, slice_field
+from cosmo_spmhd.analysis.maps import render_map, render_panels, render_timeseries, slice_field
 from cosmo_spmhd.particle_load import prepare_load
 from ics.glass import glass
 
@@ -34,6 +34,10 @@ def test_map_and_timeseries_commands_write_pngs(tmp_path):
     for field, comp in (("B", "y"), ("OW", None), ("R0", None)):
         png = render_map(str(snap), field, component=comp, npix=40, normalise_rms=field == "B")
         assert png.exists() and png.stat().st_size > 1000
+    snaps = sorted(tmp_path.glob("snapshot_*.hdf5"))
+    png = render_panels([str(s) for s in snaps], [("B", "y", True), ("OW", None, False)],
+                        str(tmp_path / "panels.png"), npix=32, title="two times")
+    assert png.exists() and png.stat().st_size > 1000
     png = render_timeseries(str(tmp_path), ["B_rms", "OW_mean"], log=True)
     assert png.exists()
     with pytest.raises(ValueError, match="allowed"):
