@@ -87,6 +87,21 @@ def overwinding(S_ind, S_diff, lapB, absB, h) -> np.ndarray:
     return np.where(np.isnan(ow), 0.0, ow)
 
 
+def overwinding_factors(S_ind, S_diff, lapB, absB, h, volume) -> dict[str, float]:
+    """Volume means of OW and of eq. 52's three factors, over the particles where all are
+    defined (both sources and B non-zero): ``ratio`` |S_ind| / |S_diff|, ``angle``
+    (1 - cos(S_ind, S_diff)) / 2 and ``resolution`` h^2 |Lap B| / (2 |B|). Where induction
+    balances diffusion (ratio ~ 1, angle ~ 1) OW is the resolution factor, (k h)^2 / 2 for
+    a field of wavenumber k, whatever the resistivity."""
+    a, d = _norm(S_ind), _norm(S_diff)
+    ok = (a > 0) & (d > 0) & (absB > 0)
+    w = np.where(ok, volume, 0.0)
+    cos = _ratio(np.einsum("ij,ij->i", S_ind, S_diff), a * d)
+    terms = dict(OW=overwinding(S_ind, S_diff, lapB, absB, h), ratio=_ratio(a, d),
+                 angle=0.5 * (1.0 - cos), resolution=_ratio(h * h * _norm(lapB), 2.0 * absB))
+    return {k: float((w * np.where(ok, v, 0.0)).sum() / w.sum()) for k, v in terms.items()}
+
+
 def metric_statistics(store, volume: np.ndarray, comm) -> dict[str, float]:
     """Volume-weighted means and volume-filling fractions above 0.1 and 1, global."""
     terms = [volume]

@@ -302,26 +302,16 @@ def snapshot_at(run_dir: Path, t: float) -> Path | None:
 
 
 def ow_factors(snapshot: Path) -> dict:
-    """Eq. 52 split into its three factors on one snapshot, volume-weighted over the
-    particles with a finite OW: the induction-to-diffusion ratio |S_ind| / |S_diff|, the
-    angle factor (1 - cos) / 2 and the resolution factor h^2 |Laplacian B| / (2 |B|).
-    Where the induction balances the diffusion (ratio ~ 1, cos ~ -1) OW reduces to the
-    resolution factor, (k h)^2 / 2 for a field of wavenumber k, whatever eta is."""
+    """Eq. 52 split into its three factors on one snapshot (``overwinding_factors``)."""
     from cosmo_spmhd.io.snapshot import read_snapshot
+    from cosmo_spmhd.mhd.metrics import overwinding_factors
 
     snap = read_snapshot(str(snapshot))
     f = snap.fields
-    norm = lambda v: np.sqrt(np.einsum("ij,ij->i", v, v))  # noqa: E731
-    s_ind = f["ind_stretching"] + f["ind_dedner"]
-    s_diff = f["ind_ohmic"] + f["ind_artificial"]
-    a, d, absB = norm(s_ind), norm(s_diff), norm(f["B"])
-    ok = np.isfinite(f["OW"]) & (d > 0) & (a > 0) & (absB > 0)
-    vol = (f["mass"] / f["rho"])[ok]
-    mean = lambda x: float((vol * x[ok]).sum() / vol.sum())  # noqa: E731
-    cos = np.einsum("ij,ij->i", s_ind, s_diff) / np.where(ok, a * d, 1.0)
-    return dict(t=snap.time, OW=mean(f["OW"]), ratio=mean(a / np.where(ok, d, 1.0)),
-                angle=mean(0.5 * (1.0 - cos)),
-                resolution=mean(f["h"] ** 2 * norm(f["lapB"]) / (2.0 * np.where(ok, absB, 1.0))))
+    absB = np.sqrt(np.einsum("ij,ij->i", f["B"], f["B"]))
+    return dict(t=snap.time, **overwinding_factors(
+        f["ind_stretching"] + f["ind_dedner"], f["ind_ohmic"] + f["ind_artificial"], f["lapB"],
+        absB, f["h"], f["mass"] / f["rho"]))
 
 
 def write_ow_factors(cases, runs, root: Path, out: Path, t: float = T_END) -> None:

@@ -4,7 +4,7 @@ import math
 import numpy as np
 import pytest
 
-from cosmo_spmhd.mhd.metrics import compute_metrics, overwinding
+from cosmo_spmhd.mhd.metrics import compute_metrics, overwinding, overwinding_factors
 from cosmo_spmhd.particle_load import prepare_load
 from ics.lattice import cubic_lattice
 from ics.magnetic import beltrami, random_field
@@ -84,6 +84,25 @@ def test_overwinding_trigger_term_by_term():
     assert ow[0] == pytest.approx(2.0 * 1.0 * res)
     assert ow[1] == pytest.approx(0.0)
     assert np.isinf(ow[2])
+
+
+def test_overwinding_factors_of_a_balanced_field_reduce_to_the_resolution_factor():
+    """A field whose induction exactly cancels its diffusion (a steady resolved pattern) has
+    ratio 1 and angle 1, so <OW> is h^2 |Lap B| / (2 |B|) = (k h)^2 / 2 for B = sin(k x) y,
+    independent of the resistivity; the mean skips particles with no source."""
+    k, h, eta = 2.0, 0.3, 0.05
+    x = np.linspace(0.1, 1.4, 50)
+    B = np.zeros((50, 3))
+    B[:, 1] = np.sin(k * x)
+    lap = -k * k * B
+    S_diff = eta * lap
+    S_ind = -S_diff
+    S_ind[0] = 0.0
+    f = overwinding_factors(S_ind, S_diff, lap, np.abs(B[:, 1]), np.full(50, h), np.ones(50))
+    assert f["ratio"] == pytest.approx(1.0)
+    assert f["angle"] == pytest.approx(1.0)
+    assert f["OW"] == pytest.approx((k * h) ** 2 / 2)
+    assert f["resolution"] == pytest.approx((k * h) ** 2 / 2)
 
 
 def test_overwinding_vanishes_without_induction():
