@@ -90,9 +90,9 @@ def overwinding(S_ind, S_diff, lapB, absB, h) -> np.ndarray:
 def overwinding_factors(S_ind, S_diff, lapB, absB, h, volume) -> dict[str, float]:
     """Volume means of OW and of eq. 52's three factors, over the particles where all are
     defined (both sources and B non-zero): ``ratio`` |S_ind| / |S_diff|, ``angle``
-    (1 - cos(S_ind, S_diff)) / 2 and ``resolution`` h^2 |Lap B| / (2 |B|). Where induction
-    balances diffusion (ratio ~ 1, angle ~ 1) OW is the resolution factor, (k h)^2 / 2 for
-    a field of wavenumber k, whatever the resistivity."""
+    (1 - cos(S_ind, S_diff)) / 2 and ``resolution`` h^2 |Lap B| / (2 |B|), which is
+    (k h)^2 / 2 for a field of wavenumber k. Eq. 53's 1/eta comes from the ratio: the
+    stretching is set by the flow, the diffusion by eta."""
     a, d = _norm(S_ind), _norm(S_diff)
     ok = (a > 0) & (d > 0) & (absB > 0)
     w = np.where(ok, volume, 0.0)

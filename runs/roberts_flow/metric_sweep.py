@@ -318,8 +318,8 @@ def write_ow_factors(cases, runs, root: Path, out: Path, t: float = T_END) -> No
     lines = [f"# OW term by term on the snapshot nearest t = {t:g} (eq. 52), cleaned runs", "",
              "Volume-weighted means over the particles with finite OW. ratio = |S_ind| / |S_diff|, "
              "angle = (1 - cos(S_ind, S_diff)) / 2, resolution = h^2 |Laplacian B| / (2 |B|) "
-             "(= (k h)^2 / 2 for a field of wavenumber k). Where induction and diffusion balance, "
-             "OW is the resolution factor, independent of eta.", "",
+             "(= (k h)^2 / 2 for a field of wavenumber k). Compare with the exact eigenmode's "
+             "values in results/ow_eigenmode/.", "",
              "| run | t | <OW> | <ratio> | <angle> | <resolution> |", "|---|---|---|---|---|---|"]
     for k, run in zip(cases, runs):
         if k.cleaning != "on" or k.eta == 0:

@@ -6,16 +6,17 @@
 For the leading kz = 1 eigenmode B (eigenvalue gamma) of Roberts flow I at each eta, on
 the glass load of each resolution, OW is evaluated twice:
 
-* exact: the induction and diffusion terms of the eigenmode itself, S_diff = eta Lap B and
-  S_ind = gamma B - S_diff (so that S_ind + S_diff = dB/dt = gamma B), with the particles'
-  h in eq. 52's resolution factor h^2 |Lap B| / (2 |B|);
-* scheme: the same field through one induction pass of the code (stretching, Ohmic term,
-  the SPH Laplacian), as a run at that eta would see it at the start.
+* exact: the mode's own source terms in the particles' (Lagrangian) frame, the stretching
+  S_ind = (B . grad) v of the analytic flow (incompressible, so no B div v term) and
+  S_diff = eta Lap B, with the particles' h in eq. 52's resolution factor
+  h^2 |Lap B| / (2 |B|);
+* scheme: the same field through one induction pass of the code (corrected-gradient
+  stretching, Ohmic term, the SPH Laplacian), as a run at that eta would see it.
 
-A resolved mode balances induction against diffusion up to its slow growth (|gamma| <<
-eta k^2), so |S_ind| / |S_diff| ~ 1, (1 - cos) / 2 ~ 1 and OW ~ h^2 |Lap B| / (2 |B|) =
-(k h)^2 / 2: a value set by the resolution and the mode's wavenumber, not by eta. Volume
-means over the particles; writes results/ow_eigenmode/ow_eigenmode.md.
+Neither is an overwound field: both are the value eq. 52 gives the true solution, a floor
+that no run at that resolution and eta should be expected to go below. The mode's phase
+along z is arbitrary (eigs), which moves the values by ~1 % from one call to the next.
+Volume means over the particles; writes results/ow_eigenmode/ow_eigenmode.md.
 """
 from __future__ import annotations
 
@@ -33,6 +34,15 @@ def factors(S_ind, S_diff, lapB, B, h, vol) -> dict:
     from cosmo_spmhd.mhd.metrics import overwinding_factors
 
     return overwinding_factors(S_ind, S_diff, lapB, np.sqrt(np.einsum("ij,ij->i", B, B)), h, vol)
+
+
+def roberts_stretching(pos, B):
+    """(B . grad) v for Roberts flow I, v = (sin x cos y, -cos x sin y, sqrt 2 sin x sin y)."""
+    x, y = pos[:, 0], pos[:, 1]
+    r2 = math.sqrt(2.0)
+    dvdx = np.stack([np.cos(x) * np.cos(y), np.sin(x) * np.sin(y), r2 * np.cos(x) * np.sin(y)], 1)
+    dvdy = np.stack([-np.sin(x) * np.sin(y), -np.cos(x) * np.cos(y), r2 * np.sin(x) * np.cos(y)], 1)
+    return B[:, :1] * dvdx + B[:, 1:2] * dvdy
 
 
 def main() -> int:
@@ -65,8 +75,8 @@ def main() -> int:
             lattice, b, gamma, k2 = modes[eta]
             B = fourier_field(load.pos, lattice, b, L)
             lap_exact = fourier_field(load.pos, lattice, -(lattice ** 2).sum(axis=1)[:, None] * b, L)
-            S_diff = eta * lap_exact
-            exact = factors(gamma * B - S_diff, S_diff, lap_exact, B, load.h, vol)
+            exact = factors(roberts_stretching(load.pos, B), eta * lap_exact, lap_exact, B,
+                            load.h, vol)
             r = rates_on_load(load, B, v, eta=eta, corrected=True, normalised_laplacian=True)
             # One pass returns d(B/rho)/dt; the load's rho is ~1, so its terms compare with
             # the exact dB/dt above within the glass's density noise.
