@@ -13,7 +13,9 @@ the glass load of each resolution, OW is evaluated twice:
 * scheme: the same field through one induction pass of the code (corrected-gradient
   stretching, Ohmic term, the SPH Laplacian), as a run at that eta would see it.
 
-Neither is an overwound field: both are the value eq. 52 gives the true solution, a floor
+R0 scheme is the volume mean of |div B| h / |B| (no noise cut) of the solenoidal mode: the
+discretisation floor under Fig. 6's metric on the t = 0 glass (a run's load is stirred
+into a less regular one, so its floor rises with time). Neither is an overwound field: both are the value eq. 52 gives the true solution, a floor
 that no run at that resolution and eta should be expected to go below. The mode's phase
 along z is arbitrary (eigs), which moves the values by ~1 % from one call to the next.
 Volume means over the particles; writes results/ow_eigenmode/ow_eigenmode.md.
@@ -81,6 +83,9 @@ def main() -> int:
             # One pass returns d(B/rho)/dt; the load's rho is ~1, so its terms compare with
             # the exact dB/dt above within the glass's density noise.
             scheme = factors(r["str"] + r["ded"], r["ohm"] + r["ar"], r["lapB"], B, load.h, vol)
+            # The mode is solenoidal: its R0 is the discretisation floor of Fig. 6's metric.
+            scheme["R0"] = float((vol * np.abs(r["divB"]) * load.h
+                                  / np.sqrt(np.einsum("ij,ij->i", B, B))).sum() / vol.sum())
             rows.append((n, float(np.mean(load.h)), eta, gamma, k2, exact, scheme))
             print(n, eta, {k: round(x, 4) for k, x in exact.items()},
                   {k: round(x, 4) for k, x in scheme.items()}, flush=True)
@@ -93,12 +98,13 @@ def main() -> int:
              "over the particles. ratio = |S_ind| / |S_diff|, angle = (1 - cos) / 2, resolution = "
              "h^2 |Lap B| / (2 |B|); (k h)^2 / 2 uses the mode's power-weighted <k^2>.", "",
              "| N | mean h | eta | gamma | <k^2> | (k h)^2 / 2 | OW exact | ratio | angle | "
-             "resolution | OW scheme | ratio | angle | resolution |",
-             "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
+             "resolution | OW scheme | ratio | angle | resolution | R0 scheme |",
+             "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
     for n, h, eta, gamma, k2, e, s in rows:
         lines.append(f"| {n}^3 | {h:.3f} | {eta:g} | {gamma:+.4f} | {k2:.2f} | {k2 * h * h / 2:.3f} | "
                      f"{e['OW']:.3g} | {e['ratio']:.3g} | {e['angle']:.3g} | {e['resolution']:.3g} | "
-                     f"{s['OW']:.3g} | {s['ratio']:.3g} | {s['angle']:.3g} | {s['resolution']:.3g} |")
+                     f"{s['OW']:.3g} | {s['ratio']:.3g} | {s['angle']:.3g} | {s['resolution']:.3g} | "
+                     f"{s['R0']:.3g} |")
     (out / "ow_eigenmode.md").write_text("\n".join(lines) + "\n")
     print("\n".join(lines))
     return 0
