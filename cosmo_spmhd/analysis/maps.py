@@ -122,16 +122,18 @@ def _slice_image(snap, field: str, component, axis: str, at: float, npix: int,
 
 
 def _colour_scale(images, log: bool, signed: bool) -> dict:
-    """Keyword arguments of imshow shared by ``images`` (one scale for a column of panels)."""
+    """Keyword arguments of imshow shared by ``images`` (one scale for a column of panels).
+    Log scales span at most three decades below the largest value (a metric's kernel tails
+    would otherwise stretch it to 1e-6); linear ones clip at the 99.5th percentile of |value|
+    so that one hot spot does not wash out the other panels."""
+    allv = np.concatenate([i[np.isfinite(i)].ravel() for i in images] + [np.empty(0)])
     if log:
         from matplotlib.colors import LogNorm
 
-        allv = np.concatenate([i[np.isfinite(i)].ravel() for i in images] + [np.empty(0)])
-        lo = float(np.percentile(allv, 1)) if allv.size else 1e-6
         hi = float(allv.max()) if allv.size else 1.0
-        return dict(norm=LogNorm(vmin=max(lo, 1e-6), vmax=max(hi, 10 * max(lo, 1e-6))),
-                    cmap="viridis")
-    lim = max(float(np.nanmax(np.abs(i))) for i in images)
+        lo = max(float(np.percentile(allv, 1)) if allv.size else hi * 1e-3, hi * 1e-3)
+        return dict(norm=LogNorm(vmin=lo, vmax=hi), cmap="viridis")
+    lim = float(np.percentile(np.abs(allv), 99.5)) if allv.size else 0.0
     if signed and lim > 0:
         return dict(vmin=-lim, vmax=lim, cmap="RdBu_r")
     return dict(cmap="viridis")
