@@ -155,6 +155,7 @@ def main() -> int:
         execute_all(runs, root, workers=a.workers, archive=archive)
     res_eta = load_scene(SCENE, overrides=a.set)["SPH"].resolution_eta
     rows = []
+    finished = []  # the maps and the OW split use only runs that reached the window's end
     for k, run in zip(cases, runs):
         out = finished_dir(run, root, archive)
         n, eta, c = k.n, k.eta, k.cleaning
@@ -166,6 +167,7 @@ def main() -> int:
         if s["t"][-1] < a.average[1]:
             print(f"{run.name}: unfinished (t = {s['t'][-1]:.1f})")
             continue
+        finished.append((k, run))
         rows.append(dict(n=n, eta=eta, cleaning=c, h=smoothing_length(n, res_eta),
                          OW=time_average(s, "OW_mean", a.average),
                          R0=time_average(s, "R0_mean", a.average),
@@ -179,8 +181,8 @@ def main() -> int:
     out.mkdir(parents=True, exist_ok=True)
     write_report(rows, a, out)
     if a.maps:
-        write_maps(cases, runs, root, out)
-        write_ow_factors(cases, runs, root, out, t=a.t_end)
+        write_maps(finished, root, out)
+        write_ow_factors(finished, root, out, t=a.t_end)
     return 0
 
 
@@ -314,14 +316,14 @@ def ow_factors(snapshot: Path) -> dict:
         absB, f["h"], f["mass"] / f["rho"]))
 
 
-def write_ow_factors(cases, runs, root: Path, out: Path, t: float = T_END) -> None:
+def write_ow_factors(finished, root: Path, out: Path, t: float = T_END) -> None:
     lines = [f"# OW term by term on the snapshot nearest t = {t:g} (eq. 52), cleaned runs", "",
              "Volume-weighted means over the particles with finite OW. ratio = |S_ind| / |S_diff|, "
              "angle = (1 - cos(S_ind, S_diff)) / 2, resolution = h^2 |Laplacian B| / (2 |B|) "
              "(= (k h)^2 / 2 for a field of wavenumber k). Compare with the exact eigenmode's "
              "values in results/ow_eigenmode/.", "",
              "| run | t | <OW> | <ratio> | <angle> | <resolution> |", "|---|---|---|---|---|---|"]
-    for k, run in zip(cases, runs):
+    for k, run in finished:
         if k.cleaning != "on" or k.eta == 0:
             continue
         snap = snapshot_at(run.output(root), t)
@@ -335,7 +337,7 @@ def write_ow_factors(cases, runs, root: Path, out: Path, t: float = T_END) -> No
         print("\n".join(lines))
 
 
-def write_maps(cases, runs, root: Path, out: Path) -> None:
+def write_maps(finished, root: Path, out: Path) -> None:
     """The paper's map figures from the cleaned runs' snapshots, at the times of its figures:
     Fig. 5 (B_y / B_rms at t = 50, eta = 0.01 at each resolution, then eta = 0), Fig. 7 (R0
     and R2 with the noise cut, same runs, t = 75) and Fig. 11 (B_y / B_rms and OW at t = 75:
@@ -343,7 +345,7 @@ def write_maps(cases, runs, root: Path, out: Path) -> None:
     from cosmo_spmhd.analysis.maps import render_panels
 
     cleaned = {}
-    for k, run in zip(cases, runs):
+    for k, run in finished:
         if k.cleaning == "on" and any(run.output(root).glob("snapshot_*.hdf5")):
             cleaned[(k.n, k.eta)] = run.output(root)
     if not cleaned:
