@@ -311,9 +311,13 @@ def ow_factors(snapshot: Path) -> dict:
     snap = read_snapshot(str(snapshot))
     f = snap.fields
     absB = np.sqrt(np.einsum("ij,ij->i", f["B"], f["B"]))
-    return dict(t=snap.time, **overwinding_factors(
-        f["ind_stretching"] + f["ind_dedner"], f["ind_ohmic"] + f["ind_artificial"], f["lapB"],
-        absB, f["h"], f["mass"] / f["rho"]))
+    S_diff = f["ind_ohmic"] + f["ind_artificial"]
+    args = (S_diff, f["lapB"], absB, f["h"], f["mass"] / f["rho"])
+    # The Dedner term counts as induction in eq. 49; without it OW reads the stretching
+    # alone, which is what the exact eigenmode's OW (ow_eigenmode.py) is made of.
+    stretching_only = overwinding_factors(f["ind_stretching"], *args)["OW"]
+    return dict(t=snap.time, OW_str=stretching_only,
+                **overwinding_factors(f["ind_stretching"] + f["ind_dedner"], *args))
 
 
 def write_ow_factors(finished, root: Path, out: Path, t: float = T_END) -> None:
@@ -322,7 +326,10 @@ def write_ow_factors(finished, root: Path, out: Path, t: float = T_END) -> None:
              "angle = (1 - cos(S_ind, S_diff)) / 2, resolution = h^2 |Laplacian B| / (2 |B|) "
              "(= (k h)^2 / 2 for a field of wavenumber k). Compare with the exact eigenmode's "
              "values in results/ow_eigenmode/.", "",
-             "| run | t | <OW> | <ratio> | <angle> | <resolution> |", "|---|---|---|---|---|---|"]
+             "<OW> str: the same with S_ind = Omega_str alone (no Dedner term).", "",
+             "| run | t | <OW> | <ratio> | <angle> | <resolution> | <OW> str |",
+             "|---|---|---|---|---|---|---|"]
+    header = len(lines)
     for k, run in finished:
         if k.cleaning != "on" or k.eta == 0:
             continue
@@ -331,8 +338,8 @@ def write_ow_factors(finished, root: Path, out: Path, t: float = T_END) -> None:
             continue
         r = ow_factors(snap)
         lines.append(f"| {run.name} | {r['t']:.3g} | {r['OW']:.3g} | {r['ratio']:.3g} | "
-                     f"{r['angle']:.3g} | {r['resolution']:.3g} |")
-    if len(lines) > 6:
+                     f"{r['angle']:.3g} | {r['resolution']:.3g} | {r['OW_str']:.3g} |")
+    if len(lines) > header:
         (out / "ow_factors.md").write_text("\n".join(lines) + "\n")
         print("\n".join(lines))
 
