@@ -24,12 +24,16 @@ from __future__ import annotations
 
 import argparse
 import math
+import sys
 from pathlib import Path
 
 import numpy as np
 
 HERE = Path(__file__).resolve().parent
+sys.path.insert(0, str(HERE))
 L = 2.0 * math.pi
+
+from metric_sweep import crossing, eta_min_eq48  # noqa: E402
 
 
 def factors(S_ind, S_diff, lapB, B, h, vol) -> dict:
@@ -105,6 +109,18 @@ def main() -> int:
                      f"{e['OW']:.3g} | {e['ratio']:.3g} | {e['angle']:.3g} | {e['resolution']:.3g} | "
                      f"{s['OW']:.3g} | {s['ratio']:.3g} | {s['angle']:.3g} | {s['resolution']:.3g} | "
                      f"{s['R0']:.3g} |")
+    lines += ["", "## Resistivity at which the exact mode's <OW> is 1", "",
+              "Log-log interpolation between the bracketing eta of the table (the true "
+              "solution's own overwinding resistivity: a run that overwinds has a larger <OW>, "
+              "so its measured eta_min is at or above this).", "",
+              "| N | mean h | eta(<OW> = 1) exact | scheme | eq. 48 h^2 v_rms / L_v |",
+              "|---|---|---|---|---|"]
+    for n in a.sizes:
+        sel = [r for r in rows if r[0] == n]
+        h = sel[0][1]
+        ex = crossing([r[2] for r in sel], [r[5]["OW"] for r in sel])
+        sc = crossing([r[2] for r in sel], [r[6]["OW"] for r in sel])
+        lines.append(f"| {n}^3 | {h:.3f} | {ex:.3g} | {sc:.3g} | {eta_min_eq48(h):.3g} |")
     (out / "ow_eigenmode.md").write_text("\n".join(lines) + "\n")
     print("\n".join(lines))
     return 0
