@@ -50,15 +50,27 @@ from .timestep import TimestepChoice, cfl_limit, choose, steps_to_output
 
 
 class PassTimers(dict):
-    """Accumulated wall seconds per pass (density, induction, neighbours, drift, outputs)."""
+    """Accumulated wall seconds per pass (density, induction, neighbours, drift, outputs).
+
+    Exclusive: a pass timed inside another (ghosts inside neighbours, induction inside the
+    force step) is counted in its own entry only, so the entries add up to the time spent
+    in timed code."""
+
+    def __init__(self):
+        super().__init__()
+        self._inner = []  # per open timer: seconds its nested timers took
 
     @contextmanager
     def __call__(self, name: str):
         t0 = time.perf_counter()
+        self._inner.append(0.0)
         try:
             yield
         finally:
-            self[name] = self.get(name, 0.0) + time.perf_counter() - t0
+            took = time.perf_counter() - t0
+            self[name] = self.get(name, 0.0) + took - self._inner.pop()
+            if self._inner:
+                self._inner[-1] += took
 
 
 # Largest growth of the magnetic energy in one step before a run is stopped as unstable.
@@ -79,6 +91,8 @@ class RunState:
     next_snapshot: float = 0.0
     snapshot_count: int = 0
     list_builds: int = 0
+    diffusion_stages: int = 0  # RKL2 products of the Ohmic operator (MHD:diffusion_integrator)
+    cleaning_substeps: int = 0  # Verlet substeps of the Dedner terms (MHD:cleaning_integrator)
     wall_start: float = field(default_factory=time.perf_counter)
 
 
@@ -116,6 +130,9 @@ class Simulation:
         self.evolved = evolved
         self.has_gas = not gravity_only
         self.kernel = self.hydro = self.mhd = self.flow = None
+        # The Ohmic and Dedner operators of the last pass, when they are integrated apart
+        # (MHD:diffusion_integrator = 'rkl2', MHD:cleaning_integrator = 'substeps').
+        self._ohmic = self._cleaning = None
         if self.has_gas:
             sph = scene["SPH"]
             self.kernel = Kernel.from_name(sph.kernel)
@@ -134,10 +151,10 @@ class Simulation:
         self.gravity = None
         self.dm = None  # the dark-matter store, when the IC file has dark matter
         ti = scene["TimeIntegration"]
-        # Scheme:cosmology: the run variable is ln a (comoving_step.py); else the time.
+        # Scheme:cosmology: the run variable is ln a (cosmology/step.py); else the time.
         self.cosmology = None
         if scheme.cosmology:
-            from .comoving_step import ComovingIntegration
+            from .cosmology.step import ComovingIntegration
 
             try:
                 self.cosmology = ComovingIntegration.from_scene(scene)
@@ -390,7 +407,7 @@ class Simulation:
     def _evolved_forces(self, B_over_rho, psi_hat) -> None:
         """The rates of the current state without a switch update (start, restart)."""
         if self.cosmology is not None:
-            from .comoving_step import comoving_forces
+            from .cosmology.step import comoving_forces
 
             comoving_forces(self, math.exp(self.state.time), B_over_rho, psi_hat, 0.0, True)
         else:
@@ -503,12 +520,75 @@ class Simulation:
 
     def _induction(self, psi_hat: np.ndarray, with_terms: bool = True) -> None:
         view = self.domain.view(self.store, self.mhd.ghost_fields)
-        self.mhd.force(view, self.box, self.pairs, psi_hat, with_terms=with_terms)
+        coef = ded = None
+        n_pairs = self.pairs.nbr.shape[0]
+        if self.mhd.super_step:
+            coef = np.empty(n_pairs)
+        if self.mhd.cleaning_substeps:
+            ded = (np.empty((self.store.n, 3)), np.empty((n_pairs, 3)), np.empty((n_pairs, 3)))
+        self.mhd.force(view, self.box, self.pairs, psi_hat, with_terms=with_terms, ohm_coef=coef,
+                       dedner_operator=ded)
+        if coef is not None:
+            self._ohmic = self._ohmic_operator(coef)
+        if ded is not None:
+            self._cleaning = self._cleaning_operator(*ded)
+
+    def _ohmic_operator(self, coef: np.ndarray):
+        """The Ohmic operator of the pass just run, with its global decay-rate bound."""
+        from .mhd.operator_rows import compact
+        from .mhd.super_step import OhmicOperator, gershgorin_rows
+
+        s, d = self.store, self.domain
+        offsets, nbr, coef = compact(self.pairs.offsets, self.pairs.nbr, coef)
+        rows = np.empty(s.n)
+        gershgorin_rows(offsets, nbr, coef, d.extend("rho", s.rho), rows)
+        lam = self.comm.max(float(rows.max()) if s.n else 0.0)
+        return OhmicOperator(offsets, nbr, coef, s.rho.copy(), lam, d.ghost_values)
+
+    def _cleaning_operator(self, ded_self, ded_pair, div_pair):
+        """The Dedner operator of the pass just run, with its global bound on mu."""
+        from .mhd.cleaning_substeps import (CleaningOperator, divergence_row_sums,
+                                            wave_row_bounds)
+        from .mhd.operator_rows import compact
+
+        s, d, m = self.store, self.domain, self.mhd
+        offsets, nbr, ded_pair, div_pair = compact(self.pairs.offsets, self.pairs.nbr,
+                                                   ded_pair, div_pair)
+        div_rows, rows = np.empty(s.n), np.empty(s.n)
+        c_h = d.extend("c_h", s.c_h)
+        divergence_row_sums(offsets, nbr, div_pair, c_h, d.extend("rho", s.rho), div_rows)
+        wave_row_bounds(offsets, nbr, ded_self, ded_pair, c_h, d.ghost_values(div_rows), rows)
+        bound = m.sigma_h * self.comm.max(float(rows.max()) if s.n else 0.0)
+        kappa = m.sigma_divv * s.divv + m.sigma_p * s.c_h / s.h
+        return CleaningOperator(offsets, nbr, ded_self, ded_pair, div_pair, s.rho.copy(),
+                                s.c_h.copy(), kappa, m.sigma_h, bound, d.ghost_values)
+
+    def _split_terms(self, q: np.ndarray, psi_hat: np.ndarray, dt: float, first: bool
+                     ) -> tuple[np.ndarray, np.ndarray]:
+        """(B/rho, psi_hat) after the terms integrated apart (Ohmic by RKL2, Dedner by
+        substeps) over ``dt`` with the last pass's operators: Ohmic then Dedner on the
+        ``first`` half of a step, the reverse on the second, so the step is symmetric."""
+        ohmic, cleaning = self._ohmic is not None, self._cleaning is not None
+        if ohmic and first:
+            q = self._ohmic_advance(q, dt)
+        if cleaning:
+            with self.timers("cleaning"):
+                q, psi_hat, n_sub = self._cleaning.advance(q, psi_hat, dt)
+            self.state.cleaning_substeps += n_sub
+        if ohmic and not first:
+            q = self._ohmic_advance(q, dt)
+        return q, psi_hat
+
+    def _ohmic_advance(self, q: np.ndarray, dt: float) -> np.ndarray:
+        with self.timers("diffusion"):
+            q, stages = self._ohmic.advance(q, dt)
+        self.state.diffusion_stages += stages
+        return q
 
     # ----------------------------------------------------------------- the step
     def step(self) -> None:
         if self.cosmology is not None:
-            from .comoving_step import comoving_step
+            from .cosmology.step import comoving_step
 
             return comoving_step(self)
         if self.evolved:
@@ -524,10 +604,24 @@ class Simulation:
         dt = st.dt
         half = 0.5 * dt
         predicted = {}
+        split = self.mhd.super_step or self.mhd.cleaning_substeps
         for y, r in self.mhd.evolved:
             Y, R = getattr(s, y), getattr(s, r)
             Y += half * R
-            predicted[y] = Y + half * R
+            if not split:
+                predicted[y] = Y + half * R
+        if split:
+            # The terms integrated apart go between the two half kicks, as S(dt/2) with the
+            # operators at the old positions, then S(dt/2) with the new ones:
+            # y <- y + dt/2 R; y <- S_old(dt/2) y; drift and pass on
+            # y_pred = S_old(dt/2) y + dt/2 R (an O(dt^2) estimate of the end state, so the
+            # rates of the pass stay second order); y <- S_new(dt/2) y; y <- y + dt/2 R_new.
+            # For the remaining terms this is the trapezoidal rule, and the composition is
+            # symmetric, so the splitting is second order (docs/equations.md).
+            s.B_over_rho, s.psi_hat = self._split_terms(s.B_over_rho, s.psi_hat, half, True)
+            q, p = self._split_terms(s.B_over_rho, s.psi_hat, half, True)
+            predicted["B_over_rho"] = q + half * s.dB_over_rho_dt
+            predicted["psi_hat"] = p + half * s.dpsi_hat_dt
         timed = self.timers
         with timed("drift"):
             drift_midpoint(self.flow.fid, self.flow.coeffs, s.pos, dt, self.box)
@@ -544,6 +638,8 @@ class Simulation:
         with timed("induction"):
             self.mhd.derive(s, B_over_rho_pred, psi_hat_pred, self.hydro.sound_speeds(s))
             self._induction(psi_hat_pred, with_terms=output_due)
+        if split:
+            s.B_over_rho, s.psi_hat = self._split_terms(s.B_over_rho, s.psi_hat, half, False)
         with timed("kick"):
             for y, r in ((getattr(s, y), getattr(s, r)) for y, r in self.mhd.evolved):
                 y += half * r
@@ -692,7 +788,9 @@ class Simulation:
         while st.time < self.time_end - self._end_tolerance:
             if self.max_steps and st.step >= self.max_steps:
                 break
-            t_next = min(st.next_statistics, st.next_snapshot, self.time_end)
+            t_next = min(st.next_snapshot, self.time_end)
+            if self.scene["Statistics"].exact_times:
+                t_next = min(t_next, st.next_statistics)
             st.dt = steps_to_output(st.time, t_next, st.dt)
             try:
                 self.step()
@@ -706,7 +804,7 @@ class Simulation:
                 rate = (st.time - t_sim0) / max(now - t_wall0, 1e-9)
                 eta_s = (self.time_end - st.time) / rate if rate > 0 else float("nan")
                 if self.cosmology is not None:
-                    from .comoving_step import log_line
+                    from .cosmology.step import log_line
 
                     self.log(log_line(self, now - t_wall0, eta_s))
                 else:
@@ -740,6 +838,9 @@ class Simulation:
             with self.timers("statistics"):
                 self.write_statistics()
             st.next_statistics += stats_dt
+            # Without exact times a step may pass several line times: one line for them.
+            while st.next_statistics <= st.time + tol:
+                st.next_statistics += stats_dt
         if st.time >= st.next_snapshot - tol:
             st.next_snapshot += snap_dt
             with self.timers("snapshots"):
@@ -786,8 +887,11 @@ class Simulation:
         row.update(t=st.time, step=st.step, dt=st.dt,
                    dt_criterion=TimestepChoice.CODES.get(st.criterion, -1),
                    wall=time.perf_counter() - st.wall_start, list_builds=st.list_builds)
+        if self.has_gas:
+            row["diffusion_stages"] = st.diffusion_stages
+            row["cleaning_substeps"] = st.cleaning_substeps
         if self.cosmology is not None:
-            from .comoving_step import statistics_fields
+            from .cosmology.step import statistics_fields
 
             row.update(statistics_fields(self))
         mine = rank_statistics_row(self.rank_summary.compute(self.store) if self.has_gas else {},
@@ -830,7 +934,10 @@ class Simulation:
             extra={"Step": st.step, "TimeStep": st.dt, "TimeStepCriterion": st.criterion,
                    "NextStatisticsTime": st.next_statistics,
                    "NextSnapshotTime": st.next_snapshot,
-                   "SnapshotIndex": st.snapshot_count},
+                   "SnapshotIndex": st.snapshot_count,
+                   # Cost counters, so that a restarted run's statistics continue them.
+                   "ListBuilds": st.list_builds, "DiffusionStages": st.diffusion_stages,
+                   "CleaningSubsteps": st.cleaning_substeps},
         )
         if self.cosmology is not None:
             header.extra["RunVariable"] = st.time  # ln a, exactly, for a restart
@@ -877,7 +984,10 @@ class Simulation:
                          criterion=str(hd["TimeStepCriterion"]),
                          next_statistics=float(hd["NextStatisticsTime"]),
                          next_snapshot=float(hd["NextSnapshotTime"]),
-                         snapshot_count=int(hd["SnapshotIndex"]) + 1)
+                         snapshot_count=int(hd["SnapshotIndex"]) + 1,
+                         list_builds=int(hd.get("ListBuilds", 0)),
+                         diffusion_stages=int(hd.get("DiffusionStages", 0)),
+                         cleaning_substeps=int(hd.get("CleaningSubsteps", 0)))
         return store, state
 
 

@@ -27,15 +27,20 @@ def evolved_forces(sim, B_over_rho: np.ndarray, psi_hat: np.ndarray, dt_switch: 
     with the fields it declares after the per-particle updates they depend on."""
     s = sim.store
     hydro, mhd = sim.hydro, sim.mhd
+    timed = sim.timers
     hydro.equation_of_state(s)
     mhd.derive(s, B_over_rho, psi_hat, hydro.sound_speeds(s))
-    curl_v, v_sig = hydro.gradient(sim.domain.view(s, hydro.gradient_ghost_fields), sim.box,
-                                   sim.pairs)
+    with timed("gradient"):
+        curl_v, v_sig = hydro.gradient(sim.domain.view(s, hydro.gradient_ghost_fields),
+                                       sim.box, sim.pairs)
     hydro.update_switches(s, curl_v, s.c_h, v_sig, dt_switch)
-    sim._induction(psi_hat, with_terms=with_terms)
-    hydro.force(sim.domain.view(s, hydro.force_ghost_fields), sim.box, sim.pairs, mhd)
+    with timed("induction"):
+        sim._induction(psi_hat, with_terms=with_terms)
+    with timed("hydro_force"):
+        hydro.force(sim.domain.view(s, hydro.force_ghost_fields), sim.box, sim.pairs, mhd)
     if sim.gravity is not None:
-        sim._gravity()
+        with timed("gravity"):
+            sim._gravity()
 
 
 def drift(pos: np.ndarray, vel: np.ndarray, dt: float, box: np.ndarray) -> None:
@@ -69,7 +74,7 @@ def gravity_only_step(sim) -> None:
         drift_dark_matter(sim, dt)
     st.time += dt
     st.step += 1
-    with timed("force"):
+    with timed("gravity"):
         sim._gravity()
     with timed("kick"):
         kick_dark_matter(sim, 0.5 * dt)

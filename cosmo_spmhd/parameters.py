@@ -171,6 +171,20 @@ MHD = Section(
           min=0.0),
         P("diffusion_CFL", float, 0.1, "Ours: resistive time-step factor, dt <= diffusion_CFL * h^2 / eta; the step also stays below 0.9 / (a bound on the diffusion operator's largest rate), which clumped particles need.",
           min=0.0, max=1.0, min_exclusive=True),
+        P("diffusion_integrator", str, "explicit",
+          "Ours: how the Ohmic term is integrated. 'explicit': inside the kick-drift-kick, with the resistive "
+          "step limit (diffusion_CFL, and the operator's Gershgorin bound). 'rkl2': split from the other terms "
+          "(Strang-type, second order) and advanced by Runge-Kutta-Legendre super steps (Meyer, Balsara & Aslam "
+          "2012) with as many stages as the Gershgorin bound needs, so the time step no longer follows "
+          "h^2 / eta (docs/equations.md). Prescribed-velocity scenes only.",
+          choices=("explicit", "rkl2")),
+        P("cleaning_integrator", str, "explicit",
+          "Ours: how the Dedner cleaning terms (eq. 13, 18) are integrated. 'explicit': inside the kick-drift-kick, "
+          "with the cleaning speed in the CFL signal speed and the 'cleaning' and 'damping' step limits. "
+          "'substeps': split from the other terms (Strang-type, second order) and advanced by Verlet substeps "
+          "with exact parabolic damping, as many as a bound on the wave operator's norm needs, so the flow alone "
+          "sets the CFL step (docs/equations.md). Prescribed-velocity scenes only.",
+          choices=("explicit", "substeps")),
         P("grad_h_floor", float, 0.5,
           "Ours: lower bound applied to the grad-h factor Omega inside the induction pass; 0 leaves "
           "Omega as computed. Clumps a prescribed flow makes drive Omega to ~0.2, where the 1/Omega "
@@ -267,7 +281,7 @@ COSMOLOGY = Section(
     ],
     enabled_if=scheme_is("cosmology", True),
     doc="The expanding background (SWIFT's [Cosmology], read with its -c flag); astropy computes it "
-        "(cosmo_spmhd/cosmology.py).",
+        "(cosmo_spmhd/cosmology/background.py).",
 )
 
 P = _p("PrescribedVelocity")
@@ -328,6 +342,11 @@ STATISTICS = Section(
         P("delta_time", float, 0.05, "Time between statistics lines; with Scheme:cosmology = true the ratio of the "
           "scale factors of consecutive lines (> 1, as in SWIFT).", unit="T", min=0.0, min_exclusive=True),
         P("filename", str, "statistics.txt", "Ours: statistics file name (SWIFT: Statistics:energy_file_name)."),
+        P("exact_times", bool, True,
+          "Ours: true: steps are shortened so that every statistics line lands exactly on its time (with a step "
+          "a little below delta_time this doubles the steps). false: a line is written at the end of the first "
+          "step that reaches its time, at that step's time, and only snapshots and the end time shorten steps; "
+          "the growth-rate analysis weights samples by their spacing, so it reads either."),
     ],
     doc="Statistics output (SWIFT's [Statistics]).",
 )
@@ -486,6 +505,17 @@ def _baryon_softening_with_gas(get):
                          "a gravity-only scene has no gas (Scheme:hydro = 'none'); allowed: 0 (leave it out)")
 
 
+def _split_terms_need_prescribed_velocity(get):
+    if get("Scheme", "velocity") == "prescribed":
+        return None
+    for key, value in (("diffusion_integrator", "rkl2"), ("cleaning_integrator", "substeps")):
+        if get("MHD", key) == value:
+            return Violation("MHD", key,
+                             f"{value!r} is implemented for prescribed-velocity scenes (Scheme:velocity = "
+                             "'prescribed'), whose step has no momentum or energy equation to split from; "
+                             "allowed here: 'explicit'")
+
+
 def _cosmology_needs_evolved_velocity(get):
     if get("Scheme", "cosmology") and get("Scheme", "velocity") != "evolved":
         return Violation("Scheme", "cosmology",
@@ -560,6 +590,9 @@ RULES = (
     Rule("`TimeIntegration:dt_min` must be smaller than `TimeIntegration:dt_max`.", _dt_order, ("TimeIntegration",)),
     Rule("`Scheme:velocity = \"prescribed\"` requires `Scheme:hydro = \"none\"` (a prescribed flow runs no momentum equation).",
          _prescribed_no_hydro, ("Scheme",)),
+    Rule("`MHD:diffusion_integrator = \"rkl2\"` and `MHD:cleaning_integrator = \"substeps\"` require "
+         "`Scheme:velocity = \"prescribed\"`.",
+         _split_terms_need_prescribed_velocity, ("Scheme", "MHD")),
     Rule("`Scheme:gravity = \"pm\"` requires `Scheme:velocity = \"evolved\"`.", _gravity_needs_evolved_velocity,
          ("Scheme",)),
     Rule("`Gravity:mesh_side_length` must be even.", _mesh_even, ("Gravity",)),

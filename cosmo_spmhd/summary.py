@@ -27,6 +27,10 @@ STATISTICS_COLUMNS = [
     ("rho_rms_dev", "", "rms relative deviation of the SPH density from its mean"),
     ("n_ngb_mean", "", "mean kernel-weighted neighbour number"),
     ("list_builds", "", "neighbour-list rebuilds so far"),
+    ("diffusion_stages", "", "products of the Ohmic operator by RKL2 stages so far "
+                             "(MHD:diffusion_integrator = 'rkl2'; 0 otherwise)"),
+    ("cleaning_substeps", "", "Verlet substeps of the Dedner terms so far "
+                              "(MHD:cleaning_integrator = 'substeps'; 0 otherwise)"),
     ("wall", "s", "wall-clock seconds since the start of this process"),
 ]
 
@@ -133,9 +137,11 @@ class GlobalSummary:
         }
 
 
-# Wall-clock timers reported per rank; migration and ghosts run inside the neighbours
-# and density timers (a list rebuild), so they are part of those too.
-TIMED_PASSES = ("drift", "neighbours", "migration", "ghosts", "density", "induction", "kick",
+# Wall-clock timers reported per rank, exclusive (engine.PassTimers): a list rebuild's
+# migration and ghosts are not in neighbours or density; "force" is what the evolved step's
+# force phase spends outside its passes (equation of state, B from B/rho, switches).
+TIMED_PASSES = ("drift", "neighbours", "migration", "ghosts", "density", "gradient",
+                "induction", "diffusion", "cleaning", "hydro_force", "gravity", "force", "kick",
                 "statistics", "snapshots")
 # Global statistics repeated per rank: the rank's own particles only.
 _PER_RANK = ("B_rms", "R0_mean")

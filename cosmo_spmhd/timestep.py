@@ -25,7 +25,11 @@ class TimestepChoice:
 
 
 def cfl_limit(h: np.ndarray, v_sig: np.ndarray, kernel_gamma: float, cfl: float) -> np.ndarray:
-    return 2.0 * kernel_gamma * cfl * h / v_sig
+    """No limit where v_sig = 0 (a kinematic scene with substepped cleaning has no signal
+    between particles at rest relative to each other)."""
+    out = np.full(h.shape, np.inf)
+    np.divide(2.0 * kernel_gamma * cfl * h, v_sig, out=out, where=v_sig > 0.0)
+    return out
 
 
 def choose(candidates: dict[str, np.ndarray], dt_max: float, comm) -> TimestepChoice:

@@ -18,7 +18,7 @@ import math
 
 import numpy as np
 
-from cosmo_spmhd.units import COSMO_UNITS, UnitSystem
+from cosmo_spmhd.cosmology.units import COSMO_UNITS, UnitSystem
 
 from .magnetic import beltrami, normalise_rms
 

@@ -36,9 +36,9 @@ import os
 import h5py
 import numpy as np
 
-from cosmo_spmhd.comoving import a_exponents
+from cosmo_spmhd.cosmology.comoving import a_exponents
 from cosmo_spmhd.io.snapshot import UNIT_KEYS, _bytes, _cgs_expression, _cgs_factor, _set_attrs, _unwrap
-from cosmo_spmhd.units import COSMO_UNITS, UNIT_EXPONENTS, UnitSystem
+from cosmo_spmhd.cosmology.units import COSMO_UNITS, UNIT_EXPONENTS, UnitSystem
 
 from .cosmological import CosmologicalICs, ParticleSet
 

@@ -37,7 +37,7 @@ class Sphenix(DensityOnly):
     alpha_diff_max: float = 1.0
     alpha_diff_min: float = 0.0
     diffusion_viscous_limiter: bool = True
-    # a^2 H of a comoving run at the force time (comoving_step.py): the Hubble flow in the
+    # a^2 H of a comoving run at the force time (cosmology/step.py): the Hubble flow in the
     # pair velocities and the div v of the switches, in drift-time units; 0 without cosmology.
     hubble_flow: float = 0.0
 

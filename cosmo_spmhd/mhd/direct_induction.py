@@ -44,6 +44,10 @@ from .forces import stress_pair
 
 # Signal-speed weight of approaching pairs (SPHENIX beta_visc = 3).
 BETA_SIGNAL = 3.0
+# Arrays of no rows: outputs the pass does not write (the t_* terms without metrics;
+# ``ohm_coef`` / ``ded_*`` when the Ohmic / Dedner operator is not exported).
+EMPTY1 = np.zeros(0)
+EMPTY3 = np.zeros((0, 3))
 
 
 @nb.njit(inline="always", cache=True)
@@ -73,9 +77,24 @@ def induction_pass(kid, gamma, pos, vel, mass, h, rho, omega, B, psi, c_h, psi_h
                    offsets, nbr, eta, alpha_B, sigma_h, sigma_divv, sigma_p, corrected,
                    dBr_dt, dpsi_hat_dt, divB, curlB, divv, dh_dt, grad1, v_sig, diff_rate,
                    t_str, t_ded, t_ohm, t_ar, mu0, f_mag, lapB, omega_floor,
-                   normalised_laplacian, volume_stretch=False):
+                   normalised_laplacian, volume_stretch, ohm_coef, ohmic_in_rate,
+                   ded_self, ded_pair, div_pair, dedner_in_rate):
     """One gather pass; the t_* term arrays, f_mag and lapB are written only when they
     have n rows (the metrics are on).
+
+    ``ohm_coef``, when it has one entry per pair of the list, receives the Ohmic term's
+    pair coefficients c_ab, with which the term reads sum_b c_ab (B_a - B_b) (zero for a
+    pair outside both supports): the operator that ``super_step`` integrates. With
+    ``ohmic_in_rate`` false the Ohmic term is left out of dBr_dt and of ``diff_rate``
+    (it is then integrated apart, by ``super_step``); t_ohm and lapB still hold it.
+
+    ``ded_self`` (n rows), ``ded_pair`` and ``div_pair`` (one row per pair), when they have
+    those sizes, receive the Dedner wave operator of the pass, with which
+    d(B/rho)_a/dt|Dedner = ded_self_a psi_a + sum_b ded_pair_ab psi_b and
+    div B_a = sum_b div_pair_ab . (B_b - B_a) (the div B the pass reports, difference form
+    or linear-exact). With ``dedner_in_rate`` false the Dedner terms are left out of dBr_dt,
+    dpsi_hat_dt is 0 (psi_hat is then integrated apart, by ``cleaning_substeps``) and the
+    signal speed holds the flow's part alone: c_h no longer limits the step.
 
     f_mag is the magnetic part of the momentum equation (eq. 9 with the Maxwell stress
     S = (B^2/2 I - B B)/mu0 of eq. 4) plus the Borve et al. (2001) monopole correction
@@ -107,6 +126,9 @@ def induction_pass(kid, gamma, pos, vel, mass, h, rho, omega, B, psi, c_h, psi_h
     """
     n = offsets.shape[0] - 1
     keep_terms = t_str.shape[0] == n
+    store_coef = ohm_coef.shape[0] == nbr.shape[0] and nbr.shape[0] > 0
+    store_ded = ded_pair.shape[0] == nbr.shape[0] and nbr.shape[0] > 0
+    c_wave = 1.0 if dedner_in_rate else 0.0
     for a in nb.prange(n):
         # Second-moment matrix C (symmetric) and the difference tensors of v and B.
         c00 = c01 = c02 = c11 = c12 = c22 = 0.0
@@ -147,7 +169,7 @@ def induction_pass(kid, gamma, pos, vel, mass, h, rho, omega, B, psi, c_h, psi_h
         arx = 0.0
         ary = 0.0
         arz = 0.0
-        vs = 2.0 * ca
+        vs = 2.0 * ca * c_wave
         # Magnetic force, symmetric divergence for the monopole term, Laplacian of B.
         qa = 1.0 / (om_a * rho_a * rho_a)
         fx = 0.0
@@ -160,6 +182,9 @@ def induction_pass(kid, gamma, pos, vel, mass, h, rho, omega, B, psi, c_h, psi_h
         m2 = 0.0
         row_ohm = 0.0
         row_ar = 0.0
+        psx = 0.0
+        psy = 0.0
+        psz = 0.0
         for k in range(offsets[a], offsets[a + 1]):
             b = nbr[k]
             # r_ab = r_a - r_b, the direction grad_a W_ab points along (times F < 0).
@@ -168,6 +193,12 @@ def induction_pass(kid, gamma, pos, vel, mass, h, rho, omega, B, psi, c_h, psi_h
             rz = -min_image(pos[b, 2] - za, box[2])
             r2 = rx * rx + ry * ry + rz * rz
             Hb = gamma * h[b]
+            if store_coef:
+                ohm_coef[k] = 0.0
+            if store_ded:
+                for i in range(3):
+                    ded_pair[k, i] = 0.0
+                    div_pair[k, i] = 0.0
             if r2 >= Ha2 and r2 >= Hb * Hb:
                 continue
             r = np.sqrt(r2)
@@ -239,6 +270,14 @@ def induction_pass(kid, gamma, pos, vel, mass, h, rho, omega, B, psi, c_h, psi_h
                 dx_ -= mb * pa * gx
                 dy_ -= mb * pa * gy
                 dz_ -= mb * pa * gz
+                if store_ded:
+                    psx += mb * gx
+                    psy += mb * gy
+                    psz += mb * gz
+                    # m_b grad_a W: the divergence weight before its normalisation below.
+                    div_pair[k, 0] = mb * gx
+                    div_pair[k, 1] = mb * gy
+                    div_pair[k, 2] = mb * gz
             Fb = 0.0
             if r2 < Hb * Hb:
                 _, Fb, _ = kernel_terms(kid, r, Hb)
@@ -247,6 +286,11 @@ def induction_pass(kid, gamma, pos, vel, mass, h, rho, omega, B, psi, c_h, psi_h
                 dx_ -= mb * pb * Fb * ex
                 dy_ -= mb * pb * Fb * ey
                 dz_ -= mb * pb * Fb * ez
+                if store_ded:
+                    wb = -mb * Fb / (om_b * rho_b * rho_b)
+                    ded_pair[k, 0] = wb * ex
+                    ded_pair[k, 1] = wb * ey
+                    ded_pair[k, 2] = wb * ez
             if keep_terms:
                 # The same pair function drives the momentum equation in hydro/sphenix.py.
                 qb = 1.0 / (max(omega[b], omega_floor) * rho_b * rho_b)
@@ -263,6 +307,8 @@ def induction_pass(kid, gamma, pos, vel, mass, h, rho, omega, B, psi, c_h, psi_h
                 ly += wl * dBy
                 lz += wl * dBz
                 m2 -= 0.5 * wl * r2
+                if store_coef:
+                    ohm_coef[k] = wl
                 # Row a of the operator on B/rho: -|wl| on a's own B/rho, |wl| rho_b / rho_a
                 # on b's (times eta and the normalisation after the loop).
                 row_ohm -= wl * (1.0 + rho_b / rho_a)
@@ -278,7 +324,7 @@ def induction_pass(kid, gamma, pos, vel, mass, h, rho, omega, B, psi, c_h, psi_h
                 arz += wa * dBz
                 row_ar -= wa * (rho_a + rho_b)
             mu = dvx * ex + dvy * ey + dvz * ez
-            vsig_ab = ca + c_h[b] - (BETA_SIGNAL * mu if mu < 0.0 else 0.0)
+            vsig_ab = c_wave * (ca + c_h[b]) - (BETA_SIGNAL * mu if mu < 0.0 else 0.0)
             if vsig_ab > vs:
                 vs = vsig_ab
         inv = 1.0 / (om_a * rho_a)
@@ -321,6 +367,24 @@ def induction_pass(kid, gamma, pos, vel, mass, h, rho, omega, B, psi, c_h, psi_h
             sx = f * (v00 * y0 + v01 * y1 + v02 * y2)
             sy = f * (v10 * y0 + v11 * y1 + v12 * y2)
             sz = f * (v20 * y0 + v21 * y1 + v22 * y2)
+            if store_ded:
+                # div B = sum_b (B_a - B_b) . C^-1 (m_b grad_a W): weight -C^-1 (m_b grad_a W).
+                for k in range(offsets[a], offsets[a + 1]):
+                    w0 = div_pair[k, 0]
+                    w1 = div_pair[k, 1]
+                    w2 = div_pair[k, 2]
+                    div_pair[k, 0] = -(i00 * w0 + i01 * w1 + i02 * w2)
+                    div_pair[k, 1] = -(i01 * w0 + i11 * w1 + i12 * w2)
+                    div_pair[k, 2] = -(i02 * w0 + i12 * w1 + i22 * w2)
+        elif store_ded:
+            for k in range(offsets[a], offsets[a + 1]):
+                for i in range(3):
+                    div_pair[k, i] *= inv
+        if store_ded:
+            # The psi_a part of the Dedner term per unit psi_a.
+            ded_self[a, 0] = -qa * psx
+            ded_self[a, 1] = -qa * psy
+            ded_self[a, 2] = -qa * psz
         grad1[a, 0] = g1x
         grad1[a, 1] = g1y
         grad1[a, 2] = g1z
@@ -337,18 +401,35 @@ def induction_pass(kid, gamma, pos, vel, mass, h, rho, omega, B, psi, c_h, psi_h
             lx *= nrm
             ly *= nrm
             lz *= nrm
-        diff_rate[a] = eta * nrm * row_ohm + row_ar
         ox = eta * lx / rho_a
         oy = eta * ly / rho_a
         oz = eta * lz / rho_a
-        dBr_dt[a, 0] = sx + dx_ + ox + arx
-        dBr_dt[a, 1] = sy + dy_ + oy + ary
-        dBr_dt[a, 2] = sz + dz_ + oz + arz
+        if store_coef:
+            scale = eta * nrm / rho_a
+            for k in range(offsets[a], offsets[a + 1]):
+                ohm_coef[k] *= scale
+        # Each term enters the rates unless it is integrated apart.
+        rx_ = sx + arx
+        ry_ = sy + ary
+        rz_ = sz + arz
+        diff_rate[a] = row_ar
+        if ohmic_in_rate:
+            diff_rate[a] += eta * nrm * row_ohm
+            rx_ += ox
+            ry_ += oy
+            rz_ += oz
+        if dedner_in_rate:
+            rx_ += dx_
+            ry_ += dy_
+            rz_ += dz_
+        dBr_dt[a, 0] = rx_
+        dBr_dt[a, 1] = ry_
+        dBr_dt[a, 2] = rz_
         # With corrected gradients the Dedner source is the linear-exact div B: on disordered
         # particles the difference form reads discretisation error of a solenoidal field as
         # divergence, and cleaning it away damps the field itself (measured in the notes).
-        dpsi_hat_dt[a] = (-sigma_h * ca * divB[a] - sigma_divv * psi_hat[a] * divv[a]
-                          - sigma_p * psi_hat[a] * ca / h[a])
+        dpsi_hat_dt[a] = c_wave * (-sigma_h * ca * divB[a] - sigma_divv * psi_hat[a] * divv[a]
+                                   - sigma_p * psi_hat[a] * ca / h[a])
         v_sig[a] = vs
         if keep_terms:
             t_str[a, 0] = sx
@@ -376,10 +457,12 @@ def induction_pass(kid, gamma, pos, vel, mass, h, rho, omega, B, psi, c_h, psi_h
 
 def rates_on_load(load, B, v, *, eta=0.0, psi=None, c_h=1.0, psi_hat=None, alpha_B=0.0,
                   sigma_h=1.0, sigma_divv=0.5, sigma_p=1.0, corrected=False, mu0=1.0,
-                  omega_floor=0.0, normalised_laplacian=False) -> dict:
+                  omega_floor=0.0, normalised_laplacian=False, split=False) -> dict:
     """Every output of one induction pass over a prepared load (``particle_load.prepare_load``)
     for the field ``B`` and velocities ``v``, metric terms included, as a dict of arrays:
-    the physics tests and the diagnostics under runs/ evaluate the scheme's operators with it."""
+    the physics tests and the diagnostics under runs/ evaluate the scheme's operators with it.
+    With ``split`` the Ohmic and Dedner terms are left out of the rates and their operators
+    are returned instead (``ohm_coef``, ``ded_self``, ``ded_pair``, ``div_pair``)."""
     n = load.pos.shape[0]
     psi = np.zeros(n) if psi is None else psi
     psi_hat = psi / c_h if psi_hat is None else psi_hat
@@ -387,11 +470,20 @@ def rates_on_load(load, B, v, *, eta=0.0, psi=None, c_h=1.0, psi_hat=None, alpha
                                           "f_mag", "lapB")}
     out.update({k: np.zeros(n) for k in ("dpsi_hat_dt", "divB", "divv", "dh_dt", "v_sig",
                                        "diff_rate")})
+    n_pairs = load.pairs.nbr.shape[0]
+    if split:
+        out.update(ohm_coef=np.zeros(n_pairs), ded_self=np.zeros((n, 3)),
+                   ded_pair=np.zeros((n_pairs, 3)), div_pair=np.zeros((n_pairs, 3)))
+        operators = (out["ohm_coef"], False, out["ded_self"], out["ded_pair"], out["div_pair"],
+                     False)
+    else:
+        operators = (EMPTY1, True, EMPTY3, EMPTY3, EMPTY3, True)
     k = load.kernel
     induction_pass(k.kid, k.gamma, load.pos, np.ascontiguousarray(v), load.mass, load.h, load.rho,
                    load.omega, np.ascontiguousarray(B), psi, np.full(n, c_h), psi_hat, load.box,
                    load.pairs.offsets, load.pairs.nbr, eta, alpha_B, sigma_h, sigma_divv, sigma_p, corrected,
                    out["dBr_dt"], out["dpsi_hat_dt"], out["divB"], out["curlB"], out["divv"], out["dh_dt"],
                    out["grad1"], out["v_sig"], out["diff_rate"], out["str"], out["ded"], out["ohm"], out["ar"],
-                   mu0, out["f_mag"], out["lapB"], omega_floor, normalised_laplacian)
+                   mu0, out["f_mag"], out["lapB"], omega_floor, normalised_laplacian, False,
+                   *operators)
     return out

@@ -12,11 +12,11 @@ import numpy as np
 
 from ..kernels import Kernel
 from ..particles import ParticleStore
-from .direct_induction import induction_pass
+from .direct_induction import EMPTY1, EMPTY3, induction_pass
 from .fields import DIRECT_INDUCTION_FIELDS, INDUCTION_TERM_FIELDS
 from .metrics import METRIC_FIELDS
 
-_EMPTY3 = np.zeros((0, 3))
+_DEDNER_OFF = (EMPTY3, EMPTY3, EMPTY3)
 # dt max|lambda| the resistive criterion allows (the kick-drift-kick needs it below 1).
 DIFFUSION_STABILITY = 0.9
 
@@ -43,6 +43,14 @@ class DirectInduction:
     # run down by a factor 500 once B_rms passed B_eq, and the run's answer depended on the
     # arbitrary seed amplitude).
     passive_field: bool = False
+    # MHD:diffusion_integrator = 'rkl2': the Ohmic term leaves the kick-drift-kick and is
+    # integrated by Runge-Kutta-Legendre stages (super_step.py), which lift its h^2 / eta
+    # step limit; the engine drives them with the operator each pass exports.
+    super_step: bool = False
+    # MHD:cleaning_integrator = 'substeps': the Dedner terms leave the kick-drift-kick and
+    # are integrated in Verlet substeps (cleaning_substeps.py) with the operator each pass
+    # exports, so the cleaning speed no longer limits the step.
+    cleaning_substeps: bool = False
 
     @classmethod
     def from_scene(cls, scene, keep_terms: bool = False) -> "DirectInduction":
@@ -56,7 +64,9 @@ class DirectInduction:
                    normalised_laplacian=m.normalised_laplacian, keep_terms=keep_terms,
                    tensile_correction=m.tensile_correction,
                    volume_weighted_stretching=m.volume_weighted_stretching,
-                   passive_field=scene["Scheme"].velocity == "prescribed")
+                   passive_field=scene["Scheme"].velocity == "prescribed",
+                   super_step=m.diffusion_integrator == "rkl2" and m.resistive_eta > 0.0,
+                   cleaning_substeps=m.cleaning_integrator == "substeps")
 
     @property
     def fields(self):
@@ -87,42 +97,66 @@ class DirectInduction:
         np.multiply(psi_hat, store.c_h, out=store.psi)
 
     def force(self, store: ParticleStore, box: np.ndarray, pairs, psi_hat: np.ndarray,
-              with_terms: bool = True) -> None:
+              with_terms: bool = True, ohm_coef: np.ndarray | None = None,
+              dedner_operator: tuple | None = None) -> None:
         """The induction pass: rates of B/rho and psi_hat, div B, curl B, <grad 1>, v_sig;
         with ``with_terms`` (and the metrics on) also the separate source terms, the
         magnetic force and the Laplacian of B, which only outputs need.
 
         ``store`` holds (or views, under MPI with ghosts appended) the ``ghost_fields``
-        for every particle the pair list names; psi and B come from ``derive``."""
+        for every particle the pair list names; psi and B come from ``derive``.
+
+        With ``super_step`` the Ohmic term stays out of the rates and its pair coefficients
+        go to ``ohm_coef`` (one entry per pair of ``pairs``); with ``cleaning_substeps`` the
+        Dedner terms stay out and their operator goes to ``dedner_operator`` = (ded_self,
+        ded_pair, div_pair), arrays of n x 3 and (pairs) x 3."""
         k = self.kernel
+        if self.super_step:
+            if ohm_coef is None or ohm_coef.shape[0] != pairs.nbr.shape[0]:
+                raise ValueError("the super-stepped Ohmic term needs a coefficient array with one "
+                                 "entry per pair of the list")
+        else:
+            ohm_coef = EMPTY1
+        if self.cleaning_substeps:
+            if dedner_operator is None or dedner_operator[1].shape[0] != pairs.nbr.shape[0]:
+                raise ValueError("the substepped cleaning needs operator arrays with one row per "
+                                 "pair of the list")
+        else:
+            dedner_operator = _DEDNER_OFF
         if self.keep_terms and with_terms:
             terms = (store.ind_stretching, store.ind_dedner, store.ind_ohmic, store.ind_artificial)
             extra = (store.f_mag, store.lapB)
         else:
-            terms = (_EMPTY3,) * 4
-            extra = (_EMPTY3, _EMPTY3)
+            terms = (EMPTY3,) * 4
+            extra = (EMPTY3, EMPTY3)
         induction_pass(k.kid, k.gamma, store.pos, store.vel, store.mass, store.h, store.rho,
                        store.omega, store.B, store.psi, store.c_h, psi_hat, box, pairs.offsets,
                        pairs.nbr, self.eta, self.alpha_B, self.sigma_h, self.sigma_divv,
                        self.sigma_p, self.corrected_gradients, store.dB_over_rho_dt, store.dpsi_hat_dt, store.divB,
                        store.curlB, store.divv, store.dh_dt, store.grad1, store.v_sig,
                        store.diff_rate, *terms, self.mu0, *extra,
-                       self.omega_floor, self.normalised_laplacian, self.volume_weighted_stretching)
+                       self.omega_floor, self.normalised_laplacian, self.volume_weighted_stretching,
+                       ohm_coef, not self.super_step, *dedner_operator,
+                       not self.cleaning_substeps)
 
     def timestep_candidates(self, store: ParticleStore, cfl: float) -> dict[str, np.ndarray]:
         """Per-particle limits beyond the CFL one: Ohmic diffusion and Dedner damping/waves."""
         h = store.h
         out = {}
-        if self.eta > 0.0 or self.alpha_B > 0.0:
+        if (self.eta > 0.0 and not self.super_step) or self.alpha_B > 0.0:
             # The explicit diffusion is stable for dt |lambda| < 1; diff_rate bounds |lambda|
-            # row by row. h^2 / eta alone let a clump of particles (a chaotic prescribed flow
-            # gathers them: 7 within 0.13 h of each other at 48^3, ABC, t = 62) reach
-            # dt |lambda| = 1.19 and blow the field up by 1e15 in five time units.
+            # row by row (with super_step it holds the artificial resistivity's rows alone:
+            # the Ohmic term then sets the RKL2 stage count, not the step). h^2 / eta alone
+            # let a clump of particles (a chaotic prescribed flow gathers them: 7 within
+            # 0.13 h of each other at 48^3, ABC, t = 62) reach dt |lambda| = 1.19 and blow
+            # the field up by 1e15 in five time units.
             limit = np.full(h.shape, np.inf)
             np.divide(DIFFUSION_STABILITY, store.diff_rate, out=limit, where=store.diff_rate > 0.0)
-            if self.eta > 0.0:
+            if self.eta > 0.0 and not self.super_step:
                 np.minimum(limit, self.diffusion_cfl * h * h / self.eta, out=limit)
             out["resistive"] = limit
+        if self.cleaning_substeps:
+            return out  # waves and damping set the substeps instead
         if self.sigma_h > 0.0:
             # Dedner waves travel at sqrt(sigma_h) c_h; same Courant form as the CFL limit.
             out["cleaning"] = cfl * self.kernel.gamma * h / (math.sqrt(self.sigma_h) * store.c_h)

@@ -166,6 +166,15 @@ class SlabDomain:
             return owned
         return np.concatenate([owned, self.ghost[name]])
 
+    def ghost_values(self, owned: np.ndarray) -> np.ndarray:
+        """Rows of a per-particle array that is no store field (a stage of an integrator),
+        owned ones followed by the ghosts', sent now in the ghost layer's order."""
+        comm = self.comm
+        if comm.size == 1:
+            return owned
+        recv = comm.exchange([owned[idx] for idx in self.send_idx])
+        return np.concatenate([owned] + [part for part in recv if part is not None])
+
     def view(self, store, names) -> PassView:
         """Refresh the ghosts' ``names`` and return the arrays a pass reads."""
         names = tuple(names)

@@ -23,7 +23,7 @@ HERE = Path(__file__).resolve().parent
 sys.path.insert(0, str(HERE.parents[1]))
 
 from cosmo_spmhd.analysis.power_spectrum import particle_power_spectrum  # noqa: E402
-from cosmo_spmhd.cosmology import FLAMINGO, Cosmology  # noqa: E402
+from cosmo_spmhd.cosmology.background import FLAMINGO, Cosmology  # noqa: E402
 from cosmo_spmhd.io.snapshot import read_snapshot  # noqa: E402
 from cosmo_spmhd.io.statistics import read_statistics  # noqa: E402
 from cosmo_spmhd.particles import DARK_MATTER  # noqa: E402

@@ -17,7 +17,7 @@ from pathlib import Path
 import numpy as np
 
 from cosmo_spmhd.analysis.power_spectrum import particle_power_spectrum
-from cosmo_spmhd.cosmology import FLAMINGO, Cosmology
+from cosmo_spmhd.cosmology.background import FLAMINGO, Cosmology
 from ics.cosmological import ICParameters, make_cosmological_ics
 from ics.power_spectrum import LinearPowerSpectrum
 from ics.ic_file import write_cosmological_initial_conditions

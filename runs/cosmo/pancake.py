@@ -41,7 +41,7 @@ def temperature(cosmology, u_c, a, mu=1.22):
 
 
 def run_pancake(n: int, nt: int, out: Path, log=print, overrides=()) -> dict:
-    from cosmo_spmhd.comoving_step import ComovingIntegration
+    from cosmo_spmhd.cosmology.step import ComovingIntegration
     from cosmo_spmhd.io.snapshot import read_snapshot
 
     out.mkdir(parents=True, exist_ok=True)

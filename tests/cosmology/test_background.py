@@ -10,8 +10,8 @@ import math
 import pytest
 from scipy import integrate
 
-from cosmo_spmhd.comoving import expansion_timestep
-from cosmo_spmhd.cosmology import FLAMINGO, FLAMINGO_OMEGA_LAMBDA, Cosmology, CosmologyParameters
+from cosmo_spmhd.cosmology.comoving import expansion_timestep
+from cosmo_spmhd.cosmology.background import FLAMINGO, FLAMINGO_OMEGA_LAMBDA, Cosmology, CosmologyParameters
 
 A_TEST = [1.0 / 64.0, 0.0371, 0.1, 0.33, 0.5, 0.9, 1.0]
 

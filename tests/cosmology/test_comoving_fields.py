@@ -3,7 +3,7 @@
 field specs, so a disagreement would give swiftsimio a wrong physical value."""
 import pytest
 
-from cosmo_spmhd.comoving import a_exponents
+from cosmo_spmhd.cosmology.comoving import a_exponents
 from cosmo_spmhd.gravity.scheme import GAS_GRAVITY_FIELDS
 from cosmo_spmhd.hydro.fields import EVOLVED_CORE_FIELDS, SPHENIX_FIELDS
 from cosmo_spmhd.mhd.fields import DIRECT_INDUCTION_FIELDS, INDUCTION_TERM_FIELDS

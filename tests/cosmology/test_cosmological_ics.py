@@ -12,12 +12,12 @@ import astropy.units as u
 import numpy as np
 import pytest
 
-from cosmo_spmhd.comoving import (a_exponents, cfl_timestep, gravity_timestep, physical_signal_speed,
+from cosmo_spmhd.cosmology.comoving import (a_exponents, cfl_timestep, gravity_timestep, physical_signal_speed,
                                   resistive_timestep)
-from cosmo_spmhd.cosmology import FLAMINGO, Cosmology
+from cosmo_spmhd.cosmology.background import FLAMINGO, Cosmology
 from cosmo_spmhd.mhd.fields import DIRECT_INDUCTION_FIELDS, INDUCTION_TERM_FIELDS
 from cosmo_spmhd.particles import GAS_CORE_FIELDS
-from cosmo_spmhd.units import COSMO_UNITS
+from cosmo_spmhd.cosmology.units import COSMO_UNITS
 from ics.cosmological import (ICParameters, gas_temperature, make_cosmological_ics,
                               mean_molecular_weight)
 from ics.magnetic_seed import beltrami_seed, beltrami_shape

@@ -29,7 +29,7 @@ A0, A1 = 1.0 / 64.0, 1.0 / 32.0
 
 def make_sim(tmp_path, n, B_of_cosmology, overrides=()):
     """Write the IC file with a field that needs the run's cosmology, then build the run."""
-    from cosmo_spmhd.comoving_step import ComovingIntegration
+    from cosmo_spmhd.cosmology.step import ComovingIntegration
 
     ics = tmp_path / f"ics_{n}.hdf5"
     scene = load_scene(SCENE, overrides=[f"InitialConditions:file_name={ics}", *overrides])
@@ -74,7 +74,7 @@ def beltrami_rate(tmp_path, n, eta, k):
 
 
 def test_beltrami_field_decays_at_the_comoving_rate(tmp_path):
-    from cosmo_spmhd.comoving_step import ComovingIntegration
+    from cosmo_spmhd.cosmology.step import ComovingIntegration
 
     cosmo = ComovingIntegration.from_scene(load_scene(SCENE)).cosmology
     k = 2.0 * math.pi / L

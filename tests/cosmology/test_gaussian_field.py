@@ -13,7 +13,7 @@ import pytest
 from scipy import fft
 
 from cosmo_spmhd.analysis.power_spectrum import particle_power_spectrum, shell_average
-from cosmo_spmhd.cosmology import FLAMINGO, Cosmology
+from cosmo_spmhd.cosmology.background import FLAMINGO, Cosmology
 from ics.cosmological import ICParameters, make_cosmological_ics
 from ics.gaussian_field import GridSpec, gaussian_field
 from ics.power_spectrum import LinearPowerSpectrum

@@ -12,7 +12,7 @@ import numpy as np
 import pytest
 from scipy import integrate
 
-from cosmo_spmhd.cosmology import FLAMINGO, Cosmology, CosmologyParameters
+from cosmo_spmhd.cosmology.background import FLAMINGO, Cosmology, CosmologyParameters
 from ics.gaussian_field import GridSpec
 from ics.power_spectrum import LinearPowerSpectrum, tophat_window
 

@@ -7,8 +7,8 @@ a^-2 B_c (the a-exponent of docs/comoving.md).
 import numpy as np
 import pytest
 
-from cosmo_spmhd.comoving import a_exponents
-from cosmo_spmhd.cosmology import FLAMINGO, Cosmology
+from cosmo_spmhd.cosmology.comoving import a_exponents
+from cosmo_spmhd.cosmology.background import FLAMINGO, Cosmology
 from cosmo_spmhd.io.snapshot import SnapshotHeader, write_snapshot
 from cosmo_spmhd.mhd.fields import DIRECT_INDUCTION_FIELDS
 from cosmo_spmhd.particles import GAS_CORE_FIELDS, ParticleStore

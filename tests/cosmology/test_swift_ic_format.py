@@ -9,8 +9,8 @@ import h5py
 import numpy as np
 import pytest
 
-from cosmo_spmhd.cosmology import FLAMINGO, Cosmology
-from cosmo_spmhd.units import COSMO_UNITS
+from cosmo_spmhd.cosmology.background import FLAMINGO, Cosmology
+from cosmo_spmhd.cosmology.units import COSMO_UNITS
 from ics.cosmological import ICParameters, make_cosmological_ics
 from ics.swift_ic_format import read_swift_ics, write_swift_ics
 

@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from cosmo_spmhd.io.snapshot import SnapshotHeader
-from cosmo_spmhd.units import COSMO_UNITS, UnitSystem
+from cosmo_spmhd.cosmology.units import COSMO_UNITS, UnitSystem
 
 MSUN_G = 1.988409870698051e33  # IAU 2015 nominal solar mass (astropy's), in g
 MPC_CM = 3.0856775814913673e24

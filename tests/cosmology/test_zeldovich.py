@@ -18,7 +18,7 @@ import math
 import numpy as np
 import pytest
 
-from cosmo_spmhd.cosmology import FLAMINGO, Cosmology, CosmologyParameters
+from cosmo_spmhd.cosmology.background import FLAMINGO, Cosmology, CosmologyParameters
 from ics.cosmological import ICParameters, lattice, make_cosmological_ics
 from ics.gaussian_field import GridSpec, from_real_space
 from ics.lpt import first_order_displacement, on_lattice, second_order_displacement

@@ -18,7 +18,7 @@ SCENE = ROOT / "runs" / "cosmo" / "cosmo_2x16.toml"
 
 
 def test_two_ranks_reproduce_the_serial_cosmological_run(tmp_path):
-    from cosmo_spmhd.cosmology import FLAMINGO, Cosmology
+    from cosmo_spmhd.cosmology.background import FLAMINGO, Cosmology
     from ics.cosmological import ICParameters, make_cosmological_ics
     from ics.ic_file import write_cosmological_initial_conditions
 

@@ -70,10 +70,13 @@ def _launch(n: int, *args: str, module: str = "tests.mpi.rank_checks"
     return proc, verdict, wall
 
 
-def _reference(tmp_path_factory, name: str, **fmt) -> tuple[Path, Path]:
-    """The serial run of a scene (this process; it also warms numba's cache)."""
+def _reference(tmp_path_factory, name: str, mhd: str = "", **fmt) -> tuple[Path, Path]:
+    """The serial run of a scene (this process; it also warms numba's cache); ``mhd`` holds
+    lines that replace the scene's resistivity."""
     d = tmp_path_factory.mktemp(name)
     text = SCENE.format(**fmt)
+    if mhd:
+        text = text.replace("resistive_eta = 0.1\n", mhd)
     (d / "scene.toml").write_text(text)
     Simulation(load_scene_text(text, name=str(d / "scene.toml")), d / "serial",
                comm=SerialComm(), log=lambda *a: None).run()
@@ -90,6 +93,14 @@ def roberts(tmp_path_factory):
 def abc(tmp_path_factory):
     return _reference(tmp_path_factory, "abc", flow="abc", field="random_potential", n=12,
                       t_end=2.0, snap_dt=1.0)
+
+
+@pytest.fixture(scope="module")
+def roberts_super_stepped(tmp_path_factory):
+    return _reference(tmp_path_factory, "roberts_rkl2", n=12, t_end=0.5, snap_dt=0.25,
+                      flow="roberts", field="beltrami",
+                      mhd='resistive_eta = 3.0\ndiffusion_integrator = "rkl2"\n'
+                          'cleaning_integrator = "substeps"\n')
 
 
 def _ok(proc, verdict):
@@ -133,6 +144,23 @@ def test_two_ranks_with_migration_and_a_random_seed_field(abc):
     _ok(proc, v)
     assert v["migrated"] > 0 and v["ids_conserved"]
     assert v["bitwise"] and v["files_identical"] and v["statistics_identical"], v["diffs"]
+
+
+def test_two_ranks_reproduce_the_serial_run_with_super_stepped_diffusion(roberts_super_stepped):
+    """RKL2 stages of the Ohmic term (eta = 3: several stages per step) and Verlet substeps
+    of the cleaning, each refreshing the ghosts' B or psi: bitwise the serial run, restart
+    included."""
+    scene, ref = roberts_super_stepped
+    from cosmo_spmhd.io.statistics import read_statistics
+
+    stats = read_statistics(ref / "statistics.txt")
+    assert stats["diffusion_stages"][-1] > 4 * stats["step"][-1]
+    assert stats["cleaning_substeps"][-1] >= 3 * stats["step"][-1]
+    proc, v, _ = _launch(2, "compare", str(scene), str(scene.parent / "two"), str(ref),
+                         str(ref / "snapshot_0001.hdf5"))
+    _ok(proc, v)
+    assert v["bitwise"] and v["files_identical"] and v["statistics_identical"], v["diffs"]
+    assert v["restart_bitwise"]
 
 
 def test_ghosts_and_migration_against_brute_force():

@@ -86,6 +86,87 @@ def test_restart_continues_the_run(tmp_path):
     assert np.allclose(fa.fields["B_over_rho"][ia], fb.fields["B_over_rho"][ib], rtol=1e-9, atol=1e-20)
 
 
+def test_super_stepped_diffusion_decays_like_the_explicit_run_in_an_eighth_of_the_steps(
+        tmp_path):
+    """eta = 10 without flow (12^3, k = 1 Beltrami field): the explicit step is held at the
+    Ohmic limit, while RKL2 stages (MHD:diffusion_integrator = 'rkl2') let the cleaning CFL
+    set it. The decay rates agree to the splitting error (measured: -9.7500 and -9.7383 with
+    96 and 12 steps, 108 operator products), both within the 12^3 Laplacian error of eta."""
+    gamma, st = {}, {}
+    for integ in ("explicit", "rkl2"):
+        out = tmp_path / integ
+        st[integ] = Simulation(scene(eta=10.0, v0=1e-9, w0=1e-9, t_end=0.3, snap_dt=10.0,
+                                     overrides=[f"MHD:diffusion_integrator={integ}"]),
+                               out, log=lambda *a: None).run()
+        g = growth_from_output(out, (0.05, 0.3))
+        assert g.delta_gamma < 1e-6
+        gamma[integ] = g.gamma
+    assert st["explicit"].criterion == "resistive" and st["rkl2"].criterion == "cfl"
+    assert st["rkl2"].step * 6 <= st["explicit"].step
+    assert st["explicit"].diffusion_stages == 0 and st["rkl2"].diffusion_stages > 2 * st["rkl2"].step
+    assert gamma["rkl2"] == pytest.approx(gamma["explicit"], rel=3e-3)
+    assert gamma["rkl2"] == pytest.approx(-10.0, rel=0.04)
+
+
+def test_substepped_cleaning_follows_the_explicit_run_in_a_third_of_the_steps(tmp_path):
+    """Roberts flow, 12^3 lattice, eta = 0.1, t in [0, 2]: with the Dedner terms in Verlet
+    substeps (MHD:cleaning_integrator = 'substeps') the flow sets the CFL step instead of
+    the cleaning speed. Measured: 117 and 40 steps; B_rms at t = 2 1.41462e-4 and
+    1.41550e-4, rms div B h / B 0.05808 and 0.05823."""
+    st, stats = {}, {}
+    for integ in ("explicit", "substeps"):
+        out = tmp_path / integ
+        st[integ] = Simulation(scene(eta=0.1, t_end=2.0, snap_dt=10.0,
+                                     overrides=[f"MHD:cleaning_integrator={integ}"]),
+                               out, log=lambda *a: None).run()
+        stats[integ] = read_statistics(out / "statistics.txt")
+    assert st["substeps"].step * 2.5 <= st["explicit"].step
+    assert st["substeps"].cleaning_substeps >= 3 * st["substeps"].step
+    a, b = stats["explicit"], stats["substeps"]
+    assert b["B_rms"][-1] == pytest.approx(a["B_rms"][-1], rel=2e-3)
+    assert b["divB_rel_rms"][-1] == pytest.approx(a["divB_rel_rms"][-1], rel=0.02)
+    assert b["R0_mean"][-1] == pytest.approx(a["R0_mean"][-1], rel=0.02)
+
+
+def test_statistics_without_exact_times_leave_the_step_to_the_physics(tmp_path):
+    """Statistics every 0.03 against a flow-limited step of ~0.05 (substepped cleaning):
+    landing every line on its time shortens every step to 0.03; with
+    Statistics:exact_times = false the lines fall at the first step past their time, the
+    step stays the physics', and B_rms at the (exact) end time agrees to the time error.
+    Measured (12^3): 67 and 28 steps; B_rms(t = 2) 1.415646e-4 and 1.416205e-4."""
+    st, stats = {}, {}
+    for exact in ("true", "false"):
+        out = tmp_path / exact
+        st[exact] = Simulation(scene(eta=0.1, t_end=2.0, snap_dt=10.0, overrides=[
+            "MHD:cleaning_integrator=substeps", "Statistics:delta_time=0.03",
+            f"Statistics:exact_times={exact}"]), out, log=lambda *a: None).run()
+        stats[exact] = read_statistics(out / "statistics.txt")
+    a, b = stats["true"], stats["false"]
+    assert np.allclose(np.diff(a["t"])[:-1], 0.03)
+    gaps = np.diff(b["t"])
+    assert gaps.min() >= 0.03 - 1e-9 and st["false"].step * 2 <= st["true"].step
+    assert b["t"][-1] == pytest.approx(2.0)
+    assert b["B_rms"][-1] == pytest.approx(a["B_rms"][-1], rel=2e-3)
+
+
+def test_restart_continues_a_super_stepped_run(tmp_path):
+    over = ["MHD:diffusion_integrator=rkl2", "MHD:cleaning_integrator=substeps"]
+    full, part = tmp_path / "full", tmp_path / "part"
+    Simulation(scene(eta=3.0, t_end=0.6, snap_dt=0.3, overrides=over), full,
+               log=lambda *a: None).run()
+    Simulation(scene(eta=3.0, t_end=0.3, snap_dt=0.3, overrides=over), part,
+               log=lambda *a: None).run()
+    snap = sorted(part.glob("snapshot_*.hdf5"))[-1]
+    Simulation(scene(eta=3.0, t_end=0.6, snap_dt=0.3, overrides=over), part,
+               restart=str(snap), log=lambda *a: None).run()
+    a = read_statistics(full / "statistics.txt")
+    b = read_statistics(part / "statistics.txt")
+    assert np.array_equal(a["t"], b["t"])
+    assert np.allclose(a["B_rms"], b["B_rms"], rtol=1e-10, atol=0)
+    assert a["diffusion_stages"][-1] == b["diffusion_stages"][-1] > 0
+    assert a["cleaning_substeps"][-1] == b["cleaning_substeps"][-1] > 0
+
+
 def test_snapshot_loads_in_swiftsimio_with_the_code_s_B(tmp_path):
     swiftsimio = pytest.importorskip("swiftsimio")
     sim = Simulation(scene(t_end=0.1, snap_dt=0.1), tmp_path, log=lambda *a: None)
@@ -127,23 +208,28 @@ def test_unstable_integration_stops_on_the_magnetic_energy_runaway(tmp_path, mon
                    tmp_path, log=lambda *a: None).run()
 
 
-def _random_field_scene(sigma_h, t_end=1.0):
+def _random_field_scene(sigma_h, t_end=1.0, integrator="explicit"):
     return load_scene_text(BASE.format(eta=0.02, v0=1e-9, w0=1e-9, t_end=t_end, snap_dt=t_end,
                                        n=12),
                            name="monopole", overrides=[
                                "InitialConditions:magnetic_field=random_field",
                                f"MHD:hyperbolic_dedner={sigma_h}",
                                f"MHD:parabolic_dedner={1.0 if sigma_h else 0.0}",
-                               "EoS:isothermal_internal_energy=100"])
+                               "EoS:isothermal_internal_energy=100",
+                               f"MHD:cleaning_integrator={integrator}"])
 
 
-def test_dedner_cleaning_removes_an_injected_monopole(tmp_path):
+@pytest.mark.parametrize("integrator", ["explicit", "substeps"])
+def test_dedner_cleaning_removes_an_injected_monopole(tmp_path, integrator):
     """Random B vectors carry a large div B (paper sec. 3.5, Fig. 8): with cleaning the
-    divergence measure falls much faster than with the (small) resistivity alone."""
+    divergence measure falls much faster than with the (small) resistivity alone, whether
+    the cleaning sits in the step or in its own substeps (there with no flow to set the
+    step, TimeIntegration:dt_max and the output times do)."""
     rel = {}
     for sigma in (0.0, 1.0):
         out = tmp_path / f"s{sigma}"
-        Simulation(_random_field_scene(sigma), out, log=lambda *a: None).run()
+        Simulation(_random_field_scene(sigma, integrator=integrator), out,
+                   log=lambda *a: None).run()
         s = read_statistics(out / "statistics.txt")
         rel[sigma] = s["divB_rel_rms"][-1] / s["divB_rel_rms"][0]
     assert rel[1.0] < 0.3 * rel[0.0]

@@ -41,7 +41,7 @@ from dataclasses import dataclass, replace
 import astropy.units as u
 import numpy as np
 
-from .cosmology import Cosmology, CosmologyParameters
+from .background import Cosmology, CosmologyParameters
 from .units import UnitSystem
 
 # Relative mismatch allowed between a scene's constants and the unit system's values.
@@ -176,7 +176,7 @@ class ComovingIntegration:
     def check_masses(self, stores: dict, comm, box: float, where: str) -> None:
         """The IC file's total masses against Omega_b and Omega_cdm of the scene (SWIFT
         makes the same check at start-up): a clear error before any work."""
-        from .particles import DARK_MATTER, GAS
+        from ..particles import DARK_MATTER, GAS
 
         c = self.cosmology
         rho_crit = 3.0 * c.H0 ** 2 / (8.0 * math.pi * c.units.G)
@@ -218,7 +218,7 @@ def _modules_at(sim, a: float):
 
 def comoving_forces(sim, a: float, B_over_rho, psi_hat, dt_switch: float, with_terms: bool) -> None:
     """``evolved.evolved_forces`` in comoving form at scale factor a (tau-rates)."""
-    from .evolved import evolved_forces
+    from ..evolved import evolved_forces
 
     with _modules_at(sim, a):
         evolved_forces(sim, B_over_rho, psi_hat, dt_switch, with_terms)
@@ -238,7 +238,7 @@ def _gravity_kick(sim, factor: float) -> None:
 
 def comoving_step(sim) -> None:
     """One kick-drift-kick step over [ln a, ln a + dt] (sim.state.dt is dln a)."""
-    from .evolved import drift, drift_dark_matter
+    from ..evolved import drift, drift_dark_matter
 
     st = sim.state
     f = sim.cosmology.factors(st.time, st.dt)
@@ -250,7 +250,7 @@ def comoving_step(sim) -> None:
             drift_dark_matter(sim, f.drift)
         st.time += st.dt
         st.step += 1
-        with timed("force"):
+        with timed("gravity"):
             sim._gravity()
         with timed("kick"):
             _gravity_kick(sim, f.kick_second)

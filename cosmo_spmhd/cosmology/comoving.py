@@ -23,7 +23,7 @@ __all__ = ["a_exponents", "INTERNAL_ONLY", "cfl_timestep", "resistive_timestep",
 def a_exponents(gamma: float = 5.0 / 3.0, part_type: int = 0) -> dict[str, float]:
     """Snapshot dataset name (or internal variable) -> a-exponent, for the gas
     (``part_type`` 0) or the dark matter (1). Rates are d/dtau with dtau = dt / a^2 (the
-    comoving leapfrog's, comoving_step.py), so their exponent is the variable's minus 2."""
+    comoving leapfrog's, step.py), so their exponent is the variable's minus 2."""
     if not gamma > 1.0:
         raise ValueError(f"gamma = {gamma!r} must be > 1")
     if part_type == 1:

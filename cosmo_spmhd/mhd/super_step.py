@@ -1,0 +1,159 @@
+"""Runge-Kutta-Legendre super time stepping of the Ohmic term (RKL2).
+
+Meyer, Balsara & Aslam (2012, MNRAS 422, 2102; 2014, J. Comput. Phys. 257, 594). For
+y' = L y with the eigenvalues of L real and in [-lambda_max, 0], the s-stage RKL2 step
+
+    Y_0 = y^n,   Y_1 = Y_0 + mu~_1 dt L Y_0,
+    Y_j = mu_j Y_{j-1} + nu_j Y_{j-2} + (1 - mu_j - nu_j) Y_0 + mu~_j dt L Y_{j-1}
+          + gamma~_j dt L Y_0                                   (j = 2 .. s),
+    y^{n+1} = Y_s,
+
+with b_0 = b_1 = b_2 = 1/3, b_j = (j^2 + j - 2) / (2 j (j + 1)), a_j = 1 - b_j,
+w_1 = 4 / (s^2 + s - 2), mu~_1 = b_1 w_1 and, for j >= 2, mu_j = (2j - 1)/j b_j / b_{j-1},
+nu_j = -(j - 1)/j b_j / b_{j-2}, mu~_j = w_1 mu_j, gamma~_j = -a_{j-1} mu~_j, is second-order
+accurate and stable for dt lambda_max <= (s^2 + s - 2) / 2: s stages cover a step (s^2 + s - 2)/4
+times the forward-Euler limit 2 / lambda_max, so the stages grow like the square root of the
+stiffness instead of linearly.
+
+Why it applies to the Ohmic term of eq. 19 on any particle arrangement. Written for
+q = B/rho, the term is dq_a/dt = sum_b c_ab (B_a - B_b) with B = rho q and
+c_ab = eta n_a m_b (F_a + F_b) / (rho_a rho_b r_ab) <= 0 (n_a the normalised-Laplacian factor,
+1 for the plain form). Then m_a dq_a / dt / n_a = sum_b S_ab (B_a - B_b) with S symmetric
+and non-positive, so the operator is M^-1 N (S-Laplacian) R with diagonal positive M, N, R;
+D = diag(sqrt(m rho / n)) makes D L D^-1 symmetric and negative semi-definite. Its
+eigenvalues are therefore real and non-positive, and the largest Gershgorin row sum
+sum_b |c_ab| (rho_a + rho_b) bounds lambda_max. The stage count follows from that bound, so
+the step is stable on clumped and sheared loads as on the glass, the property the explicit
+criterion of ``scheme.DirectInduction.timestep_candidates`` has.
+
+The coefficients c_ab come from the induction pass (``direct_induction.induction_pass``,
+output ``ohm_coef``, aligned with the pair list), so a stage costs one sparse product over
+the pair list and, under MPI, one ghost refresh of B; the positions, densities and pair
+list are those of the pass that made them. No diffusion stage reads a kernel.
+"""
+from __future__ import annotations
+
+import math
+
+import numba as nb
+import numpy as np
+
+# Fraction of the RKL2 stability interval a step may use: the bound on lambda_max is
+# already an upper bound; the margin covers the round-off of the stage recursion.
+STAGE_MARGIN = 0.9
+
+
+def rkl2_stages(z_max: float) -> int:
+    """Fewest stages s >= 2 with z_max = dt lambda_max <= STAGE_MARGIN (s^2 + s - 2) / 2."""
+    if not z_max > 0.0:
+        return 2
+    # s^2 + s - 2 >= 2 z / margin  <=>  s >= sqrt(9/4 + 2 z / margin) - 1/2
+    s = math.ceil(math.sqrt(2.25 + 2.0 * z_max / STAGE_MARGIN) - 0.5 - 1e-12)
+    return max(2, int(s))
+
+
+def rkl2_coefficients(s: int) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """mu, nu, mu~, gamma~ for stages 0..s (entries of unused stages are 0)."""
+    if s < 2:
+        raise ValueError(f"RKL2 needs at least 2 stages, got {s}")
+    b = np.empty(s + 1)
+    b[:3] = 1.0 / 3.0
+    for j in range(3, s + 1):
+        b[j] = (j * j + j - 2.0) / (2.0 * j * (j + 1.0))
+    a = 1.0 - b
+    w1 = 4.0 / (s * s + s - 2.0)
+    mu = np.zeros(s + 1)
+    nu = np.zeros(s + 1)
+    mu_t = np.zeros(s + 1)
+    gamma_t = np.zeros(s + 1)
+    mu_t[1] = b[1] * w1
+    for j in range(2, s + 1):
+        mu[j] = (2.0 * j - 1.0) / j * b[j] / b[j - 1]
+        nu[j] = -(j - 1.0) / j * b[j] / b[j - 2]
+        mu_t[j] = w1 * mu[j]
+        gamma_t[j] = -a[j - 1] * mu_t[j]
+    return mu, nu, mu_t, gamma_t
+
+
+def rkl2_amplification(s: int, z: np.ndarray) -> np.ndarray:
+    """The factor one RKL2 step multiplies a mode y' = -lambda y by, at z = lambda dt."""
+    mu, nu, mu_t, gamma_t = rkl2_coefficients(s)
+    z = np.asarray(z, dtype=np.float64)
+    y0 = np.ones_like(z)
+    y_prev2, y_prev = y0, y0 - mu_t[1] * z * y0
+    for j in range(2, s + 1):
+        y = (mu[j] * y_prev + nu[j] * y_prev2 + (1.0 - mu[j] - nu[j]) * y0
+             - mu_t[j] * z * y_prev - gamma_t[j] * z * y0)
+        y_prev2, y_prev = y_prev, y
+    return y_prev
+
+
+@nb.njit(parallel=True, cache=True)
+def ohmic_rate(offsets, nbr, coef, B, out):
+    """out_a = sum_b c_ab (B_a - B_b) over row a of the pair list; B includes the ghosts."""
+    n = offsets.shape[0] - 1
+    for a in nb.prange(n):
+        sx = 0.0
+        sy = 0.0
+        sz = 0.0
+        Bx = B[a, 0]
+        By = B[a, 1]
+        Bz = B[a, 2]
+        for k in range(offsets[a], offsets[a + 1]):
+            c = coef[k]
+            b = nbr[k]
+            sx += c * (Bx - B[b, 0])
+            sy += c * (By - B[b, 1])
+            sz += c * (Bz - B[b, 2])
+        out[a, 0] = sx
+        out[a, 1] = sy
+        out[a, 2] = sz
+
+
+@nb.njit(parallel=True, cache=True)
+def gershgorin_rows(offsets, nbr, coef, rho, out):
+    """out_a = sum_b |c_ab| (rho_a + rho_b): row a's Gershgorin bound on the operator's
+    decay rates (rho includes the ghosts)."""
+    n = offsets.shape[0] - 1
+    for a in nb.prange(n):
+        s = 0.0
+        ra = rho[a]
+        for k in range(offsets[a], offsets[a + 1]):
+            s += abs(coef[k]) * (ra + rho[nbr[k]])
+        out[a] = s
+
+
+class OhmicOperator:
+    """The Ohmic operator of one induction pass, frozen with its positions and pair list.
+
+    ``extend(B_owned)`` returns B of the owned rows followed by the ghosts' (a ghost
+    exchange under MPI, the array itself on one rank); ``lambda_max`` is the global bound
+    on the decay rates (the same on every rank, so every rank takes the same stages)."""
+
+    def __init__(self, offsets, nbr, coef, rho, lambda_max: float, extend):
+        self.offsets = offsets
+        self.nbr = nbr
+        self.coef = coef
+        self.rho = rho  # owned rows
+        self.lambda_max = float(lambda_max)
+        self.extend = extend
+
+    def rate(self, q: np.ndarray) -> np.ndarray:
+        """d(B/rho)/dt of the Ohmic term for B/rho = q (owned rows)."""
+        out = np.empty_like(q)
+        ohmic_rate(self.offsets, self.nbr, self.coef, self.extend(q * self.rho[:, None]), out)
+        return out
+
+    def advance(self, q: np.ndarray, dt: float) -> tuple[np.ndarray, int]:
+        """q after an RKL2 step of length dt, and the number of stages (operator products)."""
+        s = rkl2_stages(dt * self.lambda_max)
+        mu, nu, mu_t, gamma_t = rkl2_coefficients(s)
+        y0 = q
+        L0 = self.rate(y0)
+        y_prev2 = y0
+        y_prev = y0 + (mu_t[1] * dt) * L0
+        for j in range(2, s + 1):
+            y = (mu[j] * y_prev + nu[j] * y_prev2 + (1.0 - mu[j] - nu[j]) * y0
+                 + (mu_t[j] * dt) * self.rate(y_prev) + (gamma_t[j] * dt) * L0)
+            y_prev2, y_prev = y_prev, y
+        return y_prev, s
