@@ -42,6 +42,7 @@ def cmd_run(args) -> int:
 def _run(args, comm) -> int:
     from .config import SceneError
     from .engine import Simulation, SimulationError
+    from .run_control import EXIT_RESTARTABLE
 
     _set_threads(args.threads)
     # Errors found by every rank alike are printed once.
@@ -77,6 +78,10 @@ def _run(args, comm) -> int:
         return 3
     record_invocation(out, sim, wall=time.perf_counter() - t0, step_begin=step0,
                       restart=args.restart)
+    if sim.state.stopped:
+        say(f"cosmo-spmhd: run stopped early ({sim.state.stopped}); continue with "
+            f"--restart {sim.state.restart_file}")
+        return EXIT_RESTARTABLE
     if comm.rank == 0 and scene["Scheme"].velocity == "prescribed":
         _report_growth(scene, out)
     return 0

@@ -81,6 +81,12 @@ class SimulationError(RuntimeError):
     """A run stopped on a non-finite value or a runaway time step."""
 
 
+class OutputError(SimulationError):
+    """An output could not be written (directory not writable, disk full); the files
+    written before it are intact."""
+
+
+
 @dataclass
 class RunState:
     time: float
@@ -94,6 +100,10 @@ class RunState:
     diffusion_stages: int = 0  # RKL2 products of the Ohmic operator (MHD:diffusion_integrator)
     cleaning_substeps: int = 0  # Verlet substeps of the Dedner terms (MHD:cleaning_integrator)
     wall_start: float = field(default_factory=time.perf_counter)
+    # Why run() returned before time_end ('' when it reached it or max_steps), and the
+    # restart file it wrote then.
+    stopped: str = ""
+    restart_file: str = ""
 
 
 class Simulation:
@@ -105,8 +115,11 @@ class Simulation:
         self.comm = comm if comm is not None else world()
         self.log = log if self.comm.rank == 0 else (lambda *a, **k: None)
         self.output_dir = Path(output_dir)
-        self.output_dir.mkdir(parents=True, exist_ok=True)
+        _check_writable(self.output_dir, self.comm.rank)
         self.progress_every = progress_every
+        from .run_control import RunControl
+
+        self.control = RunControl.from_scene(scene)
         self.timers = PassTimers()
         scheme = scene["Scheme"]
         kinematic = (scheme.hydro, scheme.velocity) == ("none", "prescribed")
@@ -183,9 +196,12 @@ class Simulation:
             self.state.next_snapshot = self.state.time if self.cosmology is not None else \
                 max(self.state.time, scene["Snapshots"].time_first)
         else:
+            self._exact_momenta: set[int] = set()  # types whose file held CanonicalMomenta
             self.store, self.state = self._from_restart(restart)
             if self.cosmology is not None:
-                self.cosmology.to_canonical(self._stores().values(), math.exp(self.state.time))
+                self.cosmology.to_canonical([st for t, st in self._stores().items()
+                                             if t not in self._exact_momenta],
+                                            math.exp(self.state.time))
             self._build_gravity()
             self._prepare(first=False)
         self.summary = self.rank_summary = None
@@ -317,7 +333,7 @@ class Simulation:
                                       f"field {f!r} (allowed files: snapshots of this code)")
         return self._distribute(store)
 
-    def _read_dark_matter(self, path, needed, where: str) -> None:
+    def _read_dark_matter(self, path, needed, where: str, restart: bool = False) -> None:
         """This rank's block of the file's dark matter (/PartType1) into ``self.dm``, sent to
         the slabs; only a scene with gravity reads it. ``needed``: fields the file must hold."""
         from .io.snapshot import read_snapshot, snapshot_particle_count
@@ -340,6 +356,8 @@ class Simulation:
                 raise SimulationError(f"{where} lacks the dark-matter field {f!r} "
                                       f"(/PartType1; allowed files: snapshots of this code)")
             dm.arrays[f][...] = snap.fields[f]
+        if restart:
+            self._restore_momenta(dm, snap, DARK_MATTER)
         if not self.has_gas:
             self.domain.balance(dm)  # else the gas sets the slabs
         self.dm, _ = self.domain.migrate(dm, rebalance=False)
@@ -785,31 +803,38 @@ class Simulation:
         t_sim0 = st.time
         last_log = -math.inf
         self._write_outputs_due(stats_dt, snap_dt)
-        while st.time < self.time_end - self._end_tolerance:
-            if self.max_steps and st.step >= self.max_steps:
-                break
-            t_next = min(st.next_snapshot, self.time_end)
-            if self.scene["Statistics"].exact_times:
-                t_next = min(t_next, st.next_statistics)
-            st.dt = steps_to_output(st.time, t_next, st.dt)
-            try:
-                self.step()
-            except SimulationError as err:
-                path = self.write_snapshot(crash=True)
-                raise SimulationError(f"{err}; state written to {path}") from None
-            self._write_outputs_due(stats_dt, snap_dt)
-            now = time.perf_counter()
-            if now - last_log >= self.progress_every:
-                last_log = now
-                rate = (st.time - t_sim0) / max(now - t_wall0, 1e-9)
-                eta_s = (self.time_end - st.time) / rate if rate > 0 else float("nan")
-                if self.cosmology is not None:
-                    from .cosmology.step import log_line
+        with self.control.catching_signals():
+            while st.time < self.time_end - self._end_tolerance:
+                if self.max_steps and st.step >= self.max_steps:
+                    break
+                if self._stop_requested():
+                    return st
+                t_step = time.perf_counter()
+                t_next = min(st.next_snapshot, self.time_end)
+                if self.scene["Statistics"].exact_times:
+                    t_next = min(t_next, st.next_statistics)
+                st.dt = steps_to_output(st.time, t_next, st.dt)
+                try:
+                    self.step()
+                except OutputError:
+                    raise
+                except SimulationError as err:
+                    path = self.write_snapshot(crash=True)
+                    raise SimulationError(f"{err}; state written to {path}") from None
+                self._write_outputs_due(stats_dt, snap_dt)
+                now = time.perf_counter()
+                self.control.note_work(now - t_step)
+                if now - last_log >= self.progress_every:
+                    last_log = now
+                    rate = (st.time - t_sim0) / max(now - t_wall0, 1e-9)
+                    eta_s = (self.time_end - st.time) / rate if rate > 0 else float("nan")
+                    if self.cosmology is not None:
+                        from .cosmology.step import log_line
 
-                    self.log(log_line(self, now - t_wall0, eta_s))
-                else:
-                    self.log(f"step {st.step:7d}  t {st.time:10.4f}  dt {st.dt:.3e} ({st.criterion})"
-                             f"  wall {now - t_wall0:8.1f} s  ETA {eta_s:8.1f} s")
+                        self.log(log_line(self, now - t_wall0, eta_s))
+                    else:
+                        self.log(f"step {st.step:7d}  t {st.time:10.4f}  dt {st.dt:.3e} ({st.criterion})"
+                                 f"  wall {now - t_wall0:8.1f} s  ETA {eta_s:8.1f} s")
         # A final snapshot unless the cadence has just written one at this time.
         last_cadence = st.next_snapshot - snap_dt
         if (st.time >= self.time_end - self._end_tolerance
@@ -817,6 +842,28 @@ class Simulation:
             self.write_snapshot()
         self._close_statistics()
         return st
+
+    def _stop_requested(self) -> bool:
+        """Between steps: a restart file if a signal, the wall-clock limit or the restart
+        interval asks for one (decided over all ranks at once); True if the run must stop."""
+        from .run_control import STOP_REASONS, STOP_SIGNAL, WRITE_RESTART
+
+        code = self.comm.max(self.control.poll())
+        if code < WRITE_RESTART:
+            return False
+        path = self.write_snapshot(kind="restart")
+        self.control.wrote_restart()
+        if code == WRITE_RESTART:
+            return False
+        st = self.state
+        reason = STOP_REASONS[code]
+        if code == STOP_SIGNAL:
+            reason = f"{self.control.signal_name or 'a signal'} received"
+        st.stopped, st.restart_file = reason, str(path)
+        self.log(f"stopped at step {st.step}, t = {st.time:.6g} ({reason}); state written to "
+                 f"{path}; continue with --restart {path}")
+        self._close_statistics()
+        return True
 
     @property
     def _end_tolerance(self) -> float:
@@ -903,20 +950,27 @@ class Simulation:
             for r in rows:
                 self.rank_statistics.write(r)
 
-    def snapshot_path(self, index: int, crash: bool = False) -> Path:
+    def snapshot_path(self, index: int, crash: bool = False, kind: str = "snapshot") -> Path:
+        """Where the snapshot ``index`` of the regular sequence goes (crash_NNNN for
+        ``crash``), or, for ``kind = "restart"``, the one restart file."""
+        if kind == "restart":
+            return self.output_dir / f"{self.scene['Restarts'].basename}.hdf5"
         sn = self.scene["Snapshots"]
         d = self.output_dir / sn.subdir if sn.subdir else self.output_dir
         d.mkdir(parents=True, exist_ok=True)
         return d / f"{'crash' if crash else sn.basename}_{index:04d}.hdf5"
 
-    def write_snapshot(self, crash: bool = False) -> Path:
-        """A snapshot of the current state; ``crash`` names it crash_NNNN (not a restart point
-        of the regular sequence: the state may be the one that failed)."""
+    def write_snapshot(self, crash: bool = False, kind: str = "snapshot") -> Path:
+        """A snapshot of the current state. ``crash`` names it crash_NNNN (not a restart
+        point of the regular sequence: the state may be the one that failed); ``kind =
+        "restart"`` writes the restart file, outside the sequence, which a restart then
+        continues. A write that fails raises OutputError; no partial file is left."""
         from .io.snapshot import SnapshotHeader, write_snapshot
 
         st = self.state
         self._update_metrics()
-        path = self.snapshot_path(st.snapshot_count, crash)
+        restart = kind == "restart"
+        path = self.snapshot_path(st.snapshot_count, crash, kind)
         units = self.scene["InternalUnitSystem"]
         timing = dict(time=st.time,
                       units={"U_M": units.UnitMass_in_cgs, "U_L": units.UnitLength_in_cgs,
@@ -934,15 +988,23 @@ class Simulation:
             extra={"Step": st.step, "TimeStep": st.dt, "TimeStepCriterion": st.criterion,
                    "NextStatisticsTime": st.next_statistics,
                    "NextSnapshotTime": st.next_snapshot,
-                   "SnapshotIndex": st.snapshot_count,
+                   # A restart continues the sequence after the last snapshot written.
+                   "SnapshotIndex": st.snapshot_count - 1 if restart else st.snapshot_count,
                    # Cost counters, so that a restarted run's statistics continue them.
                    "ListBuilds": st.list_builds, "DiffusionStages": st.diffusion_stages,
                    "CleaningSubsteps": st.cleaning_substeps},
         )
         if self.cosmology is not None:
             header.extra["RunVariable"] = st.time  # ln a, exactly, for a restart
-        write_snapshot(path, stores, header, comm=self.comm)
-        if not crash:
+        t0 = time.perf_counter()
+        try:
+            write_snapshot(path, stores, header, comm=self.comm)
+        except OSError as err:
+            raise OutputError(f"{'restart file' if restart else 'snapshot'} {path} not written at "
+                              f"step {st.step}, t = {st.time:.6g}: {err}; the files written before "
+                              f"are intact") from None
+        self.control.note_work(time.perf_counter() - t0)
+        if not (crash or restart):
             st.snapshot_count += 1
         return path
 
@@ -957,6 +1019,23 @@ class Simulation:
                 "Kernel eta": self.hydro.eta, "Kernel gamma": self.kernel.gamma}
 
     def _from_restart(self, path: str):
+        _check_restart_file(path, self.scene)
+        try:
+            return self._read_restart(path)
+        except (OSError, ValueError, KeyError) as err:
+            raise SimulationError(f"restart file {path} cannot be read ({type(err).__name__}: "
+                                  f"{err}); is it truncated or corrupted?") from None
+
+    def _restore_momenta(self, store: ParticleStore, snap, part_type: int) -> None:
+        """A comoving run's snapshot holds the canonical momenta exactly (Velocities is
+        p / a, which a restart cannot invert to the last bit): take them when present."""
+        from .cosmology.step import CANONICAL_MOMENTA
+
+        if self.cosmology is not None and CANONICAL_MOMENTA.name in snap.fields:
+            store.arrays["vel"][...] = snap.fields[CANONICAL_MOMENTA.name]
+            self._exact_momenta.add(part_type)
+
+    def _read_restart(self, path: str):
         from .io.snapshot import read_snapshot, snapshot_particle_count
 
         # Any rank count: every rank reads a block of the file's rows, then the particles
@@ -972,9 +1051,10 @@ class Simulation:
                     raise SimulationError(f"restart file {path} lacks the state field "
                                           f"{spec.snapshot_name!r}")
                 store.arrays[spec.name][...] = snap.fields[spec.name]
+            self._restore_momenta(store, snap, GAS)
             store = self._distribute(store)
         self._read_dark_matter(path, [s.name for s in DARK_MATTER_FIELDS if s.state],
-                               f"restart file {path}")
+                               f"restart file {path}", restart=True)
         if store is None:
             snap = read_snapshot(path, rows=slice(0, 0), part_type=DARK_MATTER)
         hd = snap.header
@@ -993,6 +1073,62 @@ class Simulation:
 
 _GAS_DESCRIBED = ("pos", "vel", "h", "rho", "u", "P", "B", "B_over_rho", "psi_hat", "divB", "c_h")
 _DARK_MATTER_DESCRIBED = ("pos", "vel", "accel")
+
+
+# Scene keys a restart may change: when it ends, what it writes, how ranks share the box.
+_RESTART_MAY_CHANGE = ("TimeIntegration:time_end", "TimeIntegration:max_steps", "Snapshots:",
+                       "Statistics:", "Restarts:", "GrowthRate:", "DomainDecomposition:")
+# Header attributes every snapshot of this code carries for a restart.
+_RESTART_HEADER = ("Step", "TimeStep", "TimeStepCriterion", "NextStatisticsTime",
+                   "NextSnapshotTime", "SnapshotIndex")
+
+
+def _check_restart_file(path: str, scene) -> None:
+    """Refuse, before any work, a restart file that is missing, not HDF5 (truncated,
+    corrupted), not written by this code, or written by a run of another scene."""
+    import h5py
+
+    p = Path(path)
+    if not p.is_file():
+        raise SimulationError(f"restart file {path} does not exist")
+    try:
+        with h5py.File(p, "r") as f:
+            header = dict(f["Header"].attrs) if "Header" in f else {}
+            params = dict(f["Parameters"].attrs) if "Parameters" in f else None
+    except OSError as err:
+        raise SimulationError(f"restart file {path} is not a readable HDF5 file ({err}); it may "
+                              f"be truncated or corrupted: restart from an earlier snapshot") from None
+    missing = [k for k in _RESTART_HEADER if k not in header]
+    if missing or params is None:
+        what = f"/Header lacks {', '.join(missing)}" if missing else "it has no /Parameters group"
+        raise SimulationError(f"restart file {path} is not a snapshot of this code ({what}); "
+                              f"allowed: snapshots and restart files written by cosmo-spmhd")
+    ours = scene.flatten()
+    differ = []
+    for key, value in sorted(params.items()):
+        if key not in ours or key.startswith(_RESTART_MAY_CHANGE):
+            continue
+        theirs = value.decode() if isinstance(value, bytes) else str(value)
+        if theirs != ours[key]:
+            differ.append(f"{key} = {theirs} in the file, {ours[key]} in the scene")
+    if differ:
+        raise SimulationError(f"restart file {path} was written by a run of another scene: "
+                              + "; ".join(differ) + ". A restart may change only "
+                              + ", ".join(f"[{k[:-1]}]" if k.endswith(":") else k
+                                          for k in _RESTART_MAY_CHANGE))
+
+
+def _check_writable(directory: Path, rank: int) -> None:
+    """Create ``directory`` and prove a file can be written there, before any work."""
+    probe = directory / f".write_test_{rank}_{os.getpid()}"
+    try:
+        directory.mkdir(parents=True, exist_ok=True)
+        with open(probe, "wb") as fh:
+            fh.write(b"0")
+        probe.unlink()
+    except OSError as err:
+        raise OutputError(f"output directory {directory} is not writable: {err.strerror or err}") \
+            from None
 
 
 def _describe_row(store: ParticleStore, i: int, names=_DARK_MATTER_DESCRIBED) -> str:

@@ -351,6 +351,24 @@ STATISTICS = Section(
     doc="Statistics output (SWIFT's [Statistics]).",
 )
 
+P = _p("Restarts")
+RESTARTS = Section(
+    "Restarts",
+    [
+        P("max_run_time", float, 0.0,
+          "Wall-clock limit of one invocation, in hours (SWIFT's key and unit): the run writes a restart file "
+          "and stops when the next step could pass it; 0: no limit.", min=0.0),
+        P("delta_hours", float, 0.0,
+          "Ours (SWIFT writes restart files every delta_hours by default): wall-clock hours between restart "
+          "files written between snapshots; 0: only at a stop.", min=0.0),
+        P("basename", str, "restart",
+          "Name of the restart file, <basename>.hdf5 in the output directory: a snapshot of the full state, "
+          "replaced atomically, written on SIGTERM/SIGINT, at max_run_time and every delta_hours."),
+    ],
+    doc="Restart files (SWIFT's [Restarts]); continue with `cosmo-spmhd run SCENE --restart FILE`. "
+        "Any snapshot is a restart point too.",
+)
+
 P = _p("InitialConditions")
 INITIAL_CONDITIONS = Section(
     "InitialConditions",
@@ -420,6 +438,7 @@ SECTIONS = (
     TIME_INTEGRATION,
     SNAPSHOTS,
     STATISTICS,
+    RESTARTS,
     INITIAL_CONDITIONS,
     GROWTH_RATE,
     DOMAIN_DECOMPOSITION,
@@ -616,7 +635,7 @@ RULES = (
 # SWIFT sections we know of but do not implement yet: a clearer message than
 # "unknown section".
 RESERVED_SECTIONS = {
-    "Restarts": "restarts are made from snapshots (cosmo-spmhd run SCENE --restart SNAPSHOT)",
+    "FOF": "friends-of-friends halo finding is not part of this code; run a halo finder on the snapshots",
 }
 
 # A family is the set of scenes in runs/<family>/; its [Scheme] choices fix

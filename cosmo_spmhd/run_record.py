@@ -38,7 +38,8 @@ def record_invocation(out: Path, sim, *, wall: float, step_begin: int, restart) 
         "wall_s": wall, "step_begin": int(step_begin), "step_end": int(sim.state.step),
         "time_end": float(sim.state.time), "particles": int(n), "ranks": int(c.size),
         "threads": int(numba.get_num_threads()), "peak_rss_mb_max_rank": peak,
-        "peak_rss_mb_all_ranks": peak_total, "restart": str(restart) if restart else None})
+        "peak_rss_mb_all_ranks": peak_total, "restart": str(restart) if restart else None,
+        "stopped": sim.state.stopped or None})
     tmp = path.with_suffix(".json.tmp")
     tmp.write_text(json.dumps(data, indent=1))
     os.replace(tmp, path)

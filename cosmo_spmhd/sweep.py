@@ -42,6 +42,8 @@ from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass, field
 from pathlib import Path
 
+from .run_control import EXIT_RESTARTABLE
+
 #: error measures the report knows (analysis.work_precision implements them)
 ERROR_MEASURES = ("growth_rate", "growth_rate_and_frequency", "divergence")
 _SWEEP_KEYS = {"scene": str, "output": str, "report": str, "error": str, "set": list,
@@ -66,8 +68,17 @@ class Run:
 
 
 def _last_snapshot(out: Path) -> Path | None:
+    """The latest restart point: the last snapshot, or the restart file a stopped run
+    (signal, wall-clock limit) wrote after it."""
     snaps = sorted(out.glob("snapshot_*.hdf5"))
-    return snaps[-1] if snaps else None
+    last = snaps[-1] if snaps else None
+    restart = out / "restart.hdf5"
+    if restart.exists():
+        from .io.snapshot import snapshot_step
+
+        if last is None or snapshot_step(restart) > snapshot_step(last):
+            return restart
+    return last
 
 
 def _mpiexec() -> str:
@@ -187,6 +198,10 @@ def _execute_locked(run: Run, out: Path, threads: int, log) -> Path:
     with open(out / "run.log", "a") as fh:
         rc = subprocess.call(cmd, stdout=fh, stderr=subprocess.STDOUT, env=env)
     wall = time.perf_counter() - t0
+    if rc == EXIT_RESTARTABLE:
+        # Stopped cleanly before its end (signal, wall-clock limit): the next call restarts it.
+        log(f"[{run.name}] interrupted after {wall:.0f} s; state in its restart file")
+        return out
     if rc != 0:
         # A run that stopped itself (NaN, runaway step) is a result, not a crash of the sweep:
         # the report lists it as unstable. It is retried on the next call.

@@ -43,11 +43,16 @@ import numpy as np
 
 from .background import Cosmology, CosmologyParameters
 from .units import UnitSystem
+from ..particles import FieldSpec
 
 # Relative mismatch allowed between a scene's constants and the unit system's values.
 _CONSTANT_RTOL = 1e-4
 # Relative mismatch allowed between the IC file's masses and Omega rho_crit L^3.
 _MASS_RTOL = 1e-3
+# The store's vel of a comoving run, exactly, in every snapshot: the restart state.
+CANONICAL_MOMENTA = FieldSpec("vel_canonical", "f8", 3, (0, 1, -1, 0, 0), -1.0,
+                              "CanonicalMomenta", "Canonical momenta p = a^2 dx/dt = a u (u: "
+                              "Velocities), kept exactly for a restart", state=False)
 
 
 @dataclass(frozen=True)
@@ -161,11 +166,14 @@ class ComovingIntegration:
 
     def peculiar_stores(self, stores: dict, a: float) -> dict:
         """Shallow copies of ``stores`` whose ``vel`` is the peculiar velocity p / a, for
-        the snapshot writer (the store keeps p)."""
+        the snapshot writer (the store keeps p). p itself goes along as CanonicalMomenta:
+        a * (p / a) is not p to the last bit, and a restart must continue bit for bit."""
         out = {}
         for t, st in stores.items():
-            view = replace(st, arrays=dict(st.arrays))
+            view = replace(st, arrays=dict(st.arrays), specs=dict(st.specs))
             view.arrays["vel"] = st.vel / a
+            view.specs[CANONICAL_MOMENTA.name] = CANONICAL_MOMENTA
+            view.arrays[CANONICAL_MOMENTA.name] = st.vel
             out[t] = view
         return out
 

@@ -704,6 +704,12 @@ def snapshot_particle_count(path, part_type: int = _GAS) -> int:
         return int(f["Header"].attrs["NumPart_ThisFile"][part_type])
 
 
+def snapshot_step(path) -> int:
+    """The step a snapshot of this code was written at, from its header alone."""
+    with h5py.File(os.fspath(path), "r") as f:
+        return int(np.asarray(f["Header"].attrs["Step"]).ravel()[0])
+
+
 def read_snapshot(path, rows: slice | None = None, part_type: int = _GAS) -> Snapshot:
     """Read the particles of one type (``part_type``: 0 gas, 1 dark matter; group
     /PartType<t>) of a snapshot written by ``SnapshotWriter`` or SWIFT.

@@ -102,8 +102,8 @@ def test_unknown_section():
 
 
 def test_reserved_section_is_not_implemented():
-    err = errors_of(MINIMAL + "[Restarts]\nenable = true\n")
-    assert_names(str(only_issue(err, "reserved_section")), "scene.toml", "[Restarts]", "not implemented")
+    err = errors_of(MINIMAL + "[FOF]\nbasename = \"fof\"\n")
+    assert_names(str(only_issue(err, "reserved_section")), "scene.toml", "[FOF]", "not implemented")
 
 
 def test_unknown_key_with_typo_suggestion():

@@ -127,3 +127,23 @@ def test_status_lists_every_run_state(tmp_path):
     assert lines[1].endswith("| step 10 t 0.5000 dt 1.0e-02 (cfl) wall 3.0 s ETA 9.0 s")
     assert lines[2] == "n_side24_CFL_condition0.1: interrupted (restarts from snapshot_0001.hdf5)"
     assert lines[3] == "n_side24_CFL_condition0.2: waiting"
+
+
+def test_a_stopped_run_continues_from_its_restart_file_when_it_is_the_latest(tmp_path):
+    """A run stopped by a signal or Restarts:max_run_time (exit 75) left restart.hdf5 after
+    its last snapshot: the next sweep call restarts from whichever is later."""
+    import h5py
+
+    from cosmo_spmhd.sweep import _last_snapshot
+
+    def write(name, step):
+        with h5py.File(tmp_path / name, "w") as f:
+            f.create_group("Header").attrs["Step"] = [step]
+
+    assert _last_snapshot(tmp_path) is None
+    write("snapshot_0000.hdf5", 0)
+    write("snapshot_0001.hdf5", 40)
+    write("restart.hdf5", 57)
+    assert _last_snapshot(tmp_path).name == "restart.hdf5"
+    write("snapshot_0002.hdf5", 80)  # a snapshot written after that restart file
+    assert _last_snapshot(tmp_path).name == "snapshot_0002.hdf5"
