@@ -111,6 +111,7 @@ def _report_growth(scene, out: Path) -> None:
                 f"+/- {res.delta_gamma:.5f} (eq. 42)")
     from .analysis.reference import REPORT_ETA_MIN
 
+    exact, exact_label = None, "exact"
     if eta < REPORT_ETA_MIN:
         line += (f";  no exact reference printed for eta = {eta:g} < {REPORT_ETA_MIN:g} "
                  "(python -m cosmo_spmhd.analysis.reference computes it with a larger truncation)")
@@ -118,6 +119,7 @@ def _report_growth(scene, out: Path) -> None:
         from .analysis.reference import roberts_growth_rate
 
         exact = roberts_growth_rate(eta, v0=pv.v0, w0=pv.w0, k0=pv.k0)
+        exact_label = "exact eigenvalue"
         line += f";  exact (Fourier-Galerkin eigenvalue, kz = 1): {exact:.5f}"
         ic = scene["InitialConditions"]
         if ic.magnetic_field == "beltrami" and pv.k0 == 1.0 and ic.beltrami_k <= 3:
@@ -126,12 +128,18 @@ def _report_growth(scene, out: Path) -> None:
             # The seed's decaying modes still bend ln B_rms in a finite window.
             w = roberts_beltrami_window_growth(eta, (t0, t1), k=ic.beltrami_k, v0=pv.v0, w0=pv.w0)
             line += f"; exact for this seed over the same window: {w:.5f}"
+            exact, exact_label = w, "exact for this seed and window"
     elif eta > 0 and pv.k0 == 1.0:
         from .analysis.reference import abc_growth_rate_and_frequency
 
         gam, om = abc_growth_rate_and_frequency(eta, A=pv.A, B=pv.B, C=pv.C)
         line += f";  exact (Fourier-Galerkin eigenvalue): gamma = {gam:.5f}, omega = {om:.4f}"
+        exact, exact_label = gam, "exact eigenvalue"
     print(line)
+    from .analysis.growth_plot import plot_growth
+
+    print(f"plot of ln B_rms(t), the fit and the exact slope: "
+          f"{plot_growth(out, (t0, t1), res.gamma, exact, exact_label=exact_label)}")
 
 
 def cmd_analyse(args) -> int:

@@ -311,17 +311,21 @@ class Simulation:
             name = self.scene.path.parent / name
         if not name.exists():
             raise SimulationError(f"InitialConditions:file_name = {str(name)!r}: no such file")
-        store = self._read_gas_initial_conditions(name) if self.has_gas else None
-        # After the gas, whose work sets the slabs the dark matter then joins.
-        self._read_dark_matter(name, ("pos", "vel", "mass", "ids"),
-                               f"InitialConditions:file_name = {str(name)!r}")
+        try:
+            store = self._read_gas_initial_conditions(name) if self.has_gas else None
+            # After the gas, whose work sets the slabs the dark matter then joins.
+            self._read_dark_matter(name, ("pos", "vel", "mass", "ids"),
+                                   f"InitialConditions:file_name = {str(name)!r}")
+        except (OSError, ValueError, KeyError) as err:
+            # The reader names the dataset; this names the key that chose the file.
+            raise SimulationError(f"InitialConditions:file_name = {str(name)!r}: {err}") from None
         return store
 
     def _read_gas_initial_conditions(self, name: Path) -> ParticleStore:
         from .io.snapshot import read_snapshot, snapshot_particle_count
 
         lo, hi = self._row_block(snapshot_particle_count(name))
-        snap = read_snapshot(name, rows=slice(lo, hi))
+        snap = read_snapshot(name, rows=slice(lo, hi), scene=self.scene)
         self._set_box(snap.box_size)
         store = self._allocate(hi - lo)
         needed = ("pos", "vel", "mass", "ids", "h") + (("u",) if self.evolved else ())
@@ -347,7 +351,7 @@ class Simulation:
                                       "gravity-only scene needs")
             return
         lo, hi = self._row_block(n_total)
-        snap = read_snapshot(path, rows=slice(lo, hi), part_type=DARK_MATTER)
+        snap = read_snapshot(path, rows=slice(lo, hi), part_type=DARK_MATTER, scene=self.scene)
         if not self.has_gas:
             self._set_box(snap.box_size)
         dm = ParticleStore.allocate(hi - lo, DARK_MATTER_FIELDS)

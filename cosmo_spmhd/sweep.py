@@ -35,6 +35,7 @@ import os
 import shutil
 import socket
 import subprocess
+import threading
 import sys
 import time
 import tomllib
@@ -160,7 +161,44 @@ def archive_run(out: Path, dest: Path) -> Path:
     return dest
 
 
-def execute(run: Run, root: Path, threads: int = 1, log=print, archive: Path | None = None) -> Path:
+class SweepProgress:
+    """Where a sweep stands: runs finished out of all, and the time left estimated from the
+    runs this call has finished (mean wall time x runs left / workers)."""
+
+    def __init__(self, runs: list[Run], root: Path, archive: Path | None = None,
+                 workers: int = 1, log=print):
+        self.total = len(runs)
+        self.finished = sum(1 for r in runs if _is_finished(r, root, archive))
+        self.workers = max(1, workers)
+        self.walls: list[float] = []
+        self._log = log
+        self._lock = threading.Lock()
+
+    def run_done(self, wall: float) -> None:
+        with self._lock:
+            self.finished += 1
+            self.walls.append(wall)
+
+    def log(self, message: str) -> None:
+        with self._lock:
+            left = self.total - self.finished
+            eta = ""
+            if self.walls and left:
+                eta = f", about {sum(self.walls) / len(self.walls) * left / self.workers / 3600:.2f} h left"
+            self._log(f"[{self.finished}/{self.total} runs done{eta}] {message}")
+
+
+def _is_finished(run: Run, root: Path, archive: Path | None) -> bool:
+    return (run.output(root) / "DONE").exists() or (
+        archive is not None and (Path(archive) / run.name / "DONE").exists())
+
+
+def execute(run: Run, root: Path, threads: int = 1, log=print, archive: Path | None = None,
+            progress: SweepProgress | None = None) -> Path:
+    """Run ``run`` to its end under ``root`` (restarting it from its last snapshot or
+    restart file), unless it has finished or another sweep holds it; archive it when done."""
+    if progress is not None:
+        log = progress.log
     out = run.output(root)
     done = out / "DONE"
     kept = None if archive is None else Path(archive) / run.name
@@ -173,7 +211,7 @@ def execute(run: Run, root: Path, threads: int = 1, log=print, archive: Path | N
         log(f"[{run.name}] skipped: another sweep is running it ({(out / LOCK).read_text().strip()})")
         return out
     try:
-        _execute_locked(run, out, threads, log)
+        _execute_locked(run, out, threads, log, progress)
     finally:
         (out / LOCK).unlink(missing_ok=True)
     if kept is not None:
@@ -181,7 +219,7 @@ def execute(run: Run, root: Path, threads: int = 1, log=print, archive: Path | N
     return out
 
 
-def _execute_locked(run: Run, out: Path, threads: int, log) -> Path:
+def _execute_locked(run: Run, out: Path, threads: int, log, progress=None) -> Path:
     done = out / "DONE"
     cmd = [sys.executable, "-m", "cosmo_spmhd.cli", "run", str(run.scene), "--output-dir", str(out),
            "--threads", str(threads)]
@@ -210,6 +248,8 @@ def _execute_locked(run: Run, out: Path, threads: int, log) -> Path:
         return out
     (out / "FAILED").unlink(missing_ok=True)
     done.write_text(f"{wall:.1f}\n")
+    if progress is not None:
+        progress.run_done(wall)
     log(f"[{run.name}] done in {wall:.0f} s")
     return out
 
@@ -231,8 +271,10 @@ def finished_dir(run: Run, root: Path, archive: Path) -> Path:
 
 def execute_all(runs: list[Run], root: Path, workers: int = 2, threads: int = 1,
                 archive: Path | None = None) -> list[Path]:
+    progress = SweepProgress(runs, root, archive, workers)
     with ThreadPoolExecutor(max_workers=workers) as pool:
-        return list(pool.map(lambda r: execute(r, root, threads, archive=archive), runs))
+        return list(pool.map(lambda r: execute(r, root, threads, archive=archive,
+                                               progress=progress), runs))
 
 
 def wall_seconds(out: Path) -> float:

@@ -4,8 +4,8 @@ The layout follows ``/work/shared/SNAPSHOT_FORMAT.md`` so that swiftsimio (12.x)
 SWIFT's tools read our files:
 
 - ``/Header``, ``/Units`` (exactly the five base units), ``/InternalCodeUnits``,
-  ``/Code``, ``/HydroScheme``, ``/Parameters``, ``/UnusedParameters`` and, for
-  cosmological runs, ``/Cosmology``;
+  ``/Code``, ``/HydroScheme``, ``/Parameters``, ``/UnusedParameters``, ``/Policy``,
+  ``/RuntimePars``, ``/SubgridScheme`` and, for cosmological runs, ``/Cosmology``;
 - one dataset per declared field (``FieldSpec`` with a ``snapshot_name``) in
   ``/PartType0`` (gas) and, when the run has dark matter, ``/PartType1``, each carrying SWIFT's unit attributes plus our own
   ``"Field name"`` (the store name, so the reader maps back) and
@@ -21,9 +21,13 @@ Conventions
   Densities -3 and, with ``B_comoving = a**2 B_physical``, magnetic fields -2.
 - Restart-state fields (``spec.state``) are stored in their in-memory dtype, so a
   restart is bit-exact; other fields use ``spec.output_dtype`` when it is set.
-- ``/Code`` carries ``Code = b"SWIFT"`` because that is the file-format identity
-  ``swiftsimio.validate_file`` checks; our own name is in ``/Code`` ``"Code name"``
-  and in ``/Header`` ``"Code"``, our version in ``/Code`` ``"Code Version"``.
+- ``/Code`` and ``/Header`` carry ``Code = b"SWIFT"``: the file-format identity that
+  ``swiftsimio.validate_file`` (``/Code``) and yt's SWIFT frontend (``/Header``) check.
+  The real producer is ``/Header`` ``"Producer"`` (``"cosmo_spmhd <version>"``) and
+  ``/Code`` ``"Code name"`` / ``"Code Version"``. ``/Policy`` (``"cosmological
+  integration"``), ``/RuntimePars`` (``PeriodicBoundariesOn``), an empty
+  ``/SubgridScheme`` and, for cosmological runs, ``Cosmology:*`` keys in ``/Parameters``
+  are there for yt (``docs/swift_compatibility.md``).
 
 Atomicity and MPI
 -----------------
@@ -298,7 +302,10 @@ def _header_attrs(header: SnapshotHeader, n_total: Mapping[int, int]) -> dict:
         "CanHaveTypes": can_have,
         "RunName": _bytes(header.run_name),
         "OutputType": _bytes("FullVolume"),
-        "Code": _bytes(header.code_name),
+        # The format identity yt's SWIFT frontend checks; the producer is named below and
+        # in /Code (docs/swift_compatibility.md).
+        "Code": _bytes("SWIFT"),
+        "Producer": _bytes(f"{header.code_name} {header.code_version}"),
         "Snapshot date": _bytes(_time.strftime("%H:%M:%S %Y-%m-%d %Z")),
     }
     clash = sorted(set(header.extra) & set(attrs))
@@ -327,6 +334,26 @@ def _cosmology_attrs(header: SnapshotHeader) -> dict:
             v = float(v)  # SWIFT stores the cosmology as doubles
         attrs[k] = _attr_value(v)
     return attrs
+
+
+# /Cosmology attribute -> the SWIFT parameter yt's SWIFT frontend takes the cosmology
+# from (it reads /Parameters, not /Cosmology).
+_COSMOLOGY_PARAMETERS = {"h": "Cosmology:h", "Omega_b": "Cosmology:Omega_b",
+                         "Omega_cdm": "Cosmology:Omega_cdm",
+                         "Omega_lambda": "Cosmology:Omega_lambda"}
+
+
+def _parameters(header: SnapshotHeader) -> dict:
+    """/Parameters: the run's parameters; for a cosmological snapshot the Cosmology:*
+    keys SWIFT readers need are added from /Cosmology where the run's lack them (a scene
+    of this code has them under the same names, so nothing of a scene is overridden)."""
+    params = dict(header.parameters)
+    if header.cosmology is not None:
+        cosmo = _cosmology_attrs(header)
+        for attr, key in _COSMOLOGY_PARAMETERS.items():
+            if key not in params and attr in cosmo:
+                params[key] = repr(float(np.asarray(cosmo[attr]).ravel()[0]))
+    return params
 
 
 def _tmp_path(path) -> str:
@@ -421,11 +448,19 @@ class SnapshotWriter:
         hydro.setdefault("Dimension", np.array([header.dimension], dtype="i4"))
         _set_attrs(f.create_group("HydroScheme"), hydro)
         _set_attrs(f.create_group("Parameters"),
-                   {k: _bytes(v) for k, v in header.parameters.items()})
+                   {k: _bytes(v) for k, v in _parameters(header).items()})
         _set_attrs(f.create_group("UnusedParameters"),
                    {k: _bytes(v) for k, v in header.unused_parameters.items()})
         if header.cosmology is not None:
             _set_attrs(f.create_group("Cosmology"), _cosmology_attrs(header))
+        # Groups yt's SWIFT frontend reads (docs/swift_compatibility.md).
+        _set_attrs(f.create_group("Policy"), {
+            "cosmological integration": np.array([int(header.cosmology is not None)], dtype="i4"),
+        })
+        _set_attrs(f.create_group("RuntimePars"), {
+            "PeriodicBoundariesOn": np.array([1], dtype="i4"),  # every box here is periodic
+        })
+        f.create_group("SubgridScheme")  # no subgrid physics: empty
         for t, specs_t in specs.items():
             group = f.create_group(f"PartType{t}")
             n = self.counts[t]
@@ -638,6 +673,12 @@ class Snapshot:
     by_snapshot_name: dict
     attributes: dict
     part_type: int = _GAS  # the /PartType<t> group the fields come from
+    # False for a file of another SWIFT-format writer: ``fields`` then holds its IC
+    # datasets mapped and converted by ``swift_ics.read_foreign_group``, ``sources`` the
+    # dataset each came from, and ``length_factor`` takes its BoxSize to those units.
+    native: bool = True
+    sources: dict = field(default_factory=dict)
+    length_factor: float = 1.0
 
     @property
     def n(self) -> int:
@@ -649,7 +690,10 @@ class Snapshot:
 
     @property
     def box_size(self) -> np.ndarray:
-        return np.asarray(self.header["BoxSize"], dtype="f8")
+        """/Header BoxSize as three sides, in the units of ``fields``."""
+        from .swift_ics import box_of
+
+        return box_of(self.header, self.length_factor)
 
     def to_store(self, specs: Iterable[FieldSpec], *, require_state: bool = True) -> ParticleStore:
         """Allocate a ParticleStore from ``specs`` and fill it from this snapshot (restart).
@@ -710,26 +754,43 @@ def snapshot_step(path) -> int:
         return int(np.asarray(f["Header"].attrs["Step"]).ravel()[0])
 
 
-def read_snapshot(path, rows: slice | None = None, part_type: int = _GAS) -> Snapshot:
+def read_snapshot(path, rows: slice | None = None, part_type: int = _GAS, *,
+                  scene=None, target=None) -> Snapshot:
     """Read the particles of one type (``part_type``: 0 gas, 1 dark matter; group
-    /PartType<t>) of a snapshot written by ``SnapshotWriter`` or SWIFT.
+    /PartType<t>) of a snapshot written by ``SnapshotWriter``, or of a SWIFT-format file
+    of another writer (SWIFT, ``swiftsimio.Writer`` initial conditions).
 
     ``rows``: read only these rows of every particle dataset (a rank's share on restart);
     the header still describes the whole file.
+
+    A file of this code (datasets with a ``"Field name"``) is read as it is. In a file of
+    another writer the IC datasets (``Coordinates``, ``Velocities``, ``Masses``,
+    ``ParticleIDs``, ``SmoothingLength(s)``, ``InternalEnergy``, ``MagneticFluxDensities``)
+    become ``fields`` (``pos, vel, mass, ids, h, u, B``), missing ones derived or refused
+    by name (``cosmo_spmhd.io.swift_ics``); with ``scene`` (or an ``ICTarget`` as
+    ``target``) they are converted from the file's /Units to the scene's
+    [InternalUnitSystem] and its comoving conventions, else left in the file's units.
 
     Strict: a dataset missing any of the five unit-exponent attributes raises
     ValueError naming the dataset (swiftsimio would only print a message), as does a
     /Units group without the five base units.
     """
+    from .swift_ics import ICTarget, is_native_file, read_foreign_group
+
+    if scene is not None and target is None:
+        target = ICTarget.from_scene(scene)
     path = os.fspath(path)
     with h5py.File(path, "r") as f:
         for g in ("Header", "Units"):
             if g not in f:
-                raise ValueError(f"snapshot {path!r}: group /{g} missing")
+                raise ValueError(f"/{g} missing in file {path}: a SWIFT-format file needs "
+                                 f"it; allowed: snapshots of this code or SWIFT-format "
+                                 f"initial conditions")
         units_raw = _group_attrs(f, "Units")
         missing = [v for v in UNIT_KEYS.values() if v not in units_raw]
         if missing:
-            raise ValueError(f"snapshot {path!r}: /Units lacks {missing}")
+            raise ValueError(f"/Units in file {path} lacks {missing}; allowed: exactly the "
+                             f"five base units {list(UNIT_KEYS.values())}")
         units = {k: float(units_raw[v]) for k, v in UNIT_KEYS.items()}
         fields, by_name, attributes = {}, {}, {}
         gname = f"PartType{part_type}"
@@ -750,10 +811,16 @@ def read_snapshot(path, rows: slice | None = None, part_type: int = _GAS) -> Sna
                     if fname in fields:
                         raise ValueError(f"snapshot {path!r}: field name {fname!r} on two datasets")
                     fields[fname] = data
+        header = _group_attrs(f, "Header")
+        native = is_native_file(f)
+        foreign = None
+        if not native:
+            foreign = read_foreign_group(f, path, part_type, rows, units, header, target)
+            fields = foreign.fields
         cosmo = _group_attrs(f, "Cosmology")
         return Snapshot(
             path=path,
-            header=_group_attrs(f, "Header"),
+            header=header,
             parameters=_group_attrs(f, "Parameters") or {},
             unused_parameters=_group_attrs(f, "UnusedParameters") or {},
             units=units,
@@ -764,4 +831,7 @@ def read_snapshot(path, rows: slice | None = None, part_type: int = _GAS) -> Sna
             by_snapshot_name=by_name,
             attributes=attributes,
             part_type=part_type,
+            native=native,
+            sources={} if foreign is None else foreign.datasets,
+            length_factor=1.0 if foreign is None else foreign.length_factor,
         )

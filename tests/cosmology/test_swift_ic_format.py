@@ -70,6 +70,46 @@ def test_swiftsimio_loads_ic_file(written):
     assert rms_uG == pytest.approx(1e-6, rel=1e-5)
     phys = data.gas.magnetic_flux_densities.to_physical().to_value("T")
     np.testing.assert_allclose(phys, B_T * (1.0 / ics.a) ** 2, rtol=1e-6)
+    # The base units of /Units (COSMO_UNITS: Mpc, 1e10 Msun, Mpc / (km/s)) ...
+    units = data.metadata.units
+    assert units.length.to_value("Mpc") == pytest.approx(1.0, rel=1e-12)
+    assert units.mass.to_value("Msun") == pytest.approx(1e10, rel=1e-12)
+    assert units.time.to_value("Gyr") == pytest.approx(977.79, rel=1e-12)  # rounded, as above
+    assert units.current.to_value("A") == 1.0
+    # ... and every other field in them, with its a-exponent (u_c = a^2 u, h comoving).
+    for mine, theirs in ((ics.gas, data.gas), (ics.dark_matter, data.dark_matter)):
+        np.testing.assert_allclose(theirs.velocities.to_value("km/s"), mine.vel, rtol=1e-5)
+        assert theirs.velocities.cosmo_factor.a_factor == 1.0  # peculiar velocities
+    u = data.gas.internal_energy
+    np.testing.assert_allclose(u.to_value("km**2/s**2"), ics.gas.internal_energy, rtol=1e-5)
+    np.testing.assert_allclose(u.to_physical().to_value("km**2/s**2"),
+                               ics.gas.internal_energy / ics.a ** 2, rtol=1e-5)
+    h = data.gas.smoothing_length
+    np.testing.assert_allclose(h.to_value("Mpc"), ics.gas.smoothing_length, rtol=1e-6)
+    np.testing.assert_allclose(h.to_physical().to_value("Mpc"), ics.a * ics.gas.smoothing_length,
+                               rtol=1e-6)
+
+
+def test_engine_reader_takes_ic_file(written):
+    """cosmo_spmhd.io.snapshot.read_snapshot maps the file's SWIFT IC names to the store's
+    fields (a file of another writer: no "Field name" attributes); with the cosmological
+    scene its units and a-exponents are the scene's, so the values are those written."""
+    from pathlib import Path
+
+    from cosmo_spmhd.config import load_scene
+    from cosmo_spmhd.io.snapshot import read_snapshot
+
+    _, ics, path = written
+    scene = load_scene(Path(__file__).resolve().parents[2] / "runs" / "cosmo" / "cosmo_2x16.toml")
+    gas = read_snapshot(path, scene=scene)
+    dm = read_snapshot(path, scene=scene, part_type=1)
+    assert not gas.native and gas.box_size.tolist() == [ics.box] * 3
+    np.testing.assert_allclose(gas.fields["pos"], ics.gas.pos, rtol=1e-15)
+    np.testing.assert_allclose(dm.fields["pos"], ics.dark_matter.pos, rtol=1e-15)
+    for name, attr in (("vel", "vel"), ("mass", "mass"), ("u", "internal_energy"),
+                       ("h", "smoothing_length"), ("B", "magnetic_field")):
+        np.testing.assert_allclose(gas.fields[name], getattr(ics.gas, attr), rtol=2 ** -23)
+    np.testing.assert_array_equal(dm.fields["ids"], ics.dark_matter.ids)
 
 
 def test_reads_gadget_convention(tmp_path):

@@ -123,7 +123,8 @@ def test_validate_file_and_attribute_shapes(written):
         assert sorted(f["Units"].attrs) == sorted([
             "Unit mass in cgs (U_M)", "Unit length in cgs (U_L)", "Unit time in cgs (U_t)",
             "Unit current in cgs (U_I)", "Unit temperature in cgs (U_T)"])
-        for g in ("Header", "Units", "Code", "HydroScheme", "Parameters", "UnusedParameters"):
+        for g in ("Header", "Units", "Code", "HydroScheme", "Parameters", "UnusedParameters",
+                  "Policy", "RuntimePars", "SubgridScheme"):
             assert g in f
         assert "Cosmology" not in f
         objs = [f[g] for g in f] + list(f["PartType0"].values())
@@ -150,7 +151,10 @@ def test_validate_file_and_attribute_shapes(written):
         assert f["PartType0/Coordinates"].attrs["a-scale exponent"][0] == 1.0
         assert f["Header"].attrs["NumPart_ThisFile"][0] == N
         assert f["Code"].attrs["Code"] == b"SWIFT"
-        assert f["Header"].attrs["Code"] == b"cosmo_spmhd"
+        # /Header Code is the format identity yt checks; the producer is named apart.
+        assert f["Header"].attrs["Code"] == b"SWIFT"
+        assert f["Header"].attrs["Producer"].decode().startswith("cosmo_spmhd ")
+        assert f["Code"].attrs["Code name"] == b"cosmo_spmhd"
         assert f["HydroScheme"].attrs["MHD Scheme"] == b"Direct induction"
 
 

@@ -40,6 +40,9 @@ workers = 1
     ref = tmp_path / "uninterrupted"
     assert cli_main(["run", str(SCENE), "--output-dir", str(ref), "--threads", "1"]
                     + _sets(COMMON + ["MHD:resistive_eta=0.1", "TimeIntegration:time_end=2"])) == 0
+    # Every prescribed-flow run draws its ln B_rms(t) with the fit and the exact slope.
+    png = (ref / "growth.png").read_bytes()
+    assert png[:8] == b"\x89PNG\r\n\x1a\n" and len(png) > 10_000
 
     assert main_report([str(sweep)]) == 0
     inv = json.loads((run_dir / "run_info.json").read_text())["invocations"]

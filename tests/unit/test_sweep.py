@@ -147,3 +147,18 @@ def test_a_stopped_run_continues_from_its_restart_file_when_it_is_the_latest(tmp
     assert _last_snapshot(tmp_path).name == "restart.hdf5"
     write("snapshot_0002.hdf5", 80)  # a snapshot written after that restart file
     assert _last_snapshot(tmp_path).name == "snapshot_0002.hdf5"
+
+
+def test_sweep_progress_counts_runs_and_estimates_the_time_left(tmp_path):
+    from cosmo_spmhd.sweep import Run, SweepProgress
+
+    runs = [Run(f"r{i}", tmp_path / "scene.toml") for i in range(4)]
+    (runs[0].output(tmp_path)).mkdir(parents=True)
+    (runs[0].output(tmp_path) / "DONE").write_text("1\n")
+    lines = []
+    p = SweepProgress(runs, tmp_path, workers=2, log=lines.append)
+    p.log("start")
+    p.run_done(3600.0)
+    p.log("next")
+    # One run of an hour done in this call, two left on two workers: about an hour.
+    assert lines == ["[1/4 runs done] start", "[2/4 runs done, about 1.00 h left] next"]
