@@ -99,7 +99,7 @@ def main(argv=None) -> int:
         "",
         f"- ICs written by `swiftsimio.Writer` {swiftsimio.__version__} (cosmo units), "
         f"run by cosmo-spmhd to z = {float(data.metadata.z):.3f} in {wall:.0f} s "
-        f"(one rank, {a.threads} threads): `{snap.name}`",
+        f"(one rank, {a.threads} thread{"s" if a.threads > 1 else ""}): `{snap.name}`",
         f"- `yt.load` (yt {yt.__version__}): redshift {z_yt:.3f}, gas mass {yt_mass:.6e} Msun; "
         "slice `yt_slice_density.png`",
         f"- swiftsimio projection ({n_pix}^2, periodic): total {total:.6e} Msun against the "
