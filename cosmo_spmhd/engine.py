@@ -25,6 +25,7 @@ number of ranks.
 """
 from __future__ import annotations
 
+import functools
 import math
 import os
 import time
@@ -50,27 +51,56 @@ from .timestep import TimestepChoice, cfl_limit, choose, steps_to_output
 
 
 class PassTimers(dict):
-    """Accumulated wall seconds per pass (density, induction, neighbours, drift, outputs).
+    """Accumulated wall seconds per pass (set-up, density, induction, neighbours, drift,
+    outputs, ...), from the moment the timers are made.
 
     Exclusive: a pass timed inside another (ghosts inside neighbours, induction inside the
     force step) is counted in its own entry only, so the entries add up to the time spent
-    in timed code."""
+    in timed code, and with every phase of a run timed, to ``elapsed()``."""
 
     def __init__(self):
         super().__init__()
-        self._inner = []  # per open timer: seconds its nested timers took
+        self.started = time.perf_counter()
+        self._open = []  # per open timer: [name, start, seconds its closed nested timers took]
 
     @contextmanager
     def __call__(self, name: str):
-        t0 = time.perf_counter()
-        self._inner.append(0.0)
+        entry = [name, time.perf_counter(), 0.0]
+        self._open.append(entry)
         try:
             yield
         finally:
-            took = time.perf_counter() - t0
-            self[name] = self.get(name, 0.0) + took - self._inner.pop()
-            if self._inner:
-                self._inner[-1] += took
+            self._open.pop()
+            took = time.perf_counter() - entry[1]
+            self[name] = self.get(name, 0.0) + took - entry[2]
+            if self._open:
+                self._open[-1][2] += took
+
+    def elapsed(self) -> float:
+        """Wall seconds since the timers were made."""
+        return time.perf_counter() - self.started
+
+    def so_far(self) -> dict[str, float]:
+        """The seconds per pass up to now, the open timers' share included (a statistics
+        line is written from inside its own timer)."""
+        now = time.perf_counter()
+        out = dict(self)
+        for k, (name, t0, inner) in enumerate(self._open):
+            child = now - self._open[k + 1][1] if k + 1 < len(self._open) else 0.0
+            out[name] = out.get(name, 0.0) + (now - t0) - inner - child
+        return out
+
+
+def timed_pass(name: str):
+    """Decorator of a Simulation method: its calls count under ``name`` in ``self.timers``,
+    wherever they are made from (set-up, step, output)."""
+    def decorate(method):
+        @functools.wraps(method)
+        def timed(self, *args, **kwargs):
+            with self.timers(name):
+                return method(self, *args, **kwargs)
+        return timed
+    return decorate
 
 
 # Largest growth of the magnetic energy in one step before a run is stopped as unstable.
@@ -111,107 +141,112 @@ class Simulation:
 
     def __init__(self, scene, output_dir: str | os.PathLike, *, restart: str | None = None,
                  log=print, comm=None, progress_every: float = 10.0):
-        self.scene = scene
-        self.comm = comm if comm is not None else world()
-        self.log = log if self.comm.rank == 0 else (lambda *a, **k: None)
-        self.output_dir = Path(output_dir)
-        _check_writable(self.output_dir, self.comm.rank)
-        self.progress_every = progress_every
-        from .run_control import RunControl
-
-        self.control = RunControl.from_scene(scene)
+        # Every wall second of the run from here on is in one of the timers (exclusive);
+        # the set-up's work outside the passes it runs is "setup".
         self.timers = PassTimers()
-        scheme = scene["Scheme"]
-        kinematic = (scheme.hydro, scheme.velocity) == ("none", "prescribed")
-        evolved = (scheme.hydro, scheme.velocity) == ("sphenix", "evolved")
-        # Dark matter alone under PM gravity: no gas, so no SPH pass of any kind.
-        gravity_only = (scheme.hydro, scheme.mhd, scheme.velocity, scheme.gravity) == \
-            ("none", "none", "evolved", "pm")
-        if not (kinematic or evolved or gravity_only) or \
-                (scheme.mhd != "direct_induction" and not gravity_only):
-            raise NotImplementedError(
-                f"Scheme hydro={scheme.hydro!r}, mhd={scheme.mhd!r}, velocity={scheme.velocity!r}: "
-                "this version runs kinematic scenes (hydro 'none', velocity 'prescribed') and "
-                "evolved scenes (hydro 'sphenix', velocity 'evolved'), both with mhd 'direct_induction' "
-                "(for pure hydrodynamics keep mhd 'direct_induction' with B = 0), and gravity-only "
-                "scenes (hydro 'none', mhd 'none', velocity 'evolved', gravity 'pm')")
-        if (evolved or gravity_only) and scene["InitialConditions"].particle_load != "file":
-            raise NotImplementedError(
-                f"InitialConditions:particle_load = {scene['InitialConditions'].particle_load!r}: an "
-                "evolved-velocity scene reads its initial velocities, internal energies and B (and "
-                "its dark matter) from an IC file; allowed: 'file'")
-        self.evolved = evolved
-        self.has_gas = not gravity_only
-        self.kernel = self.hydro = self.mhd = self.flow = None
-        # The Ohmic and Dedner operators of the last pass, when they are integrated apart
-        # (MHD:diffusion_integrator = 'rkl2', MHD:cleaning_integrator = 'substeps').
-        self._ohmic = self._cleaning = None
-        if self.has_gas:
-            sph = scene["SPH"]
-            self.kernel = Kernel.from_name(sph.kernel)
-            self.cfl = sph.CFL_condition
-            self.skin = sph.neighbour_skin
-            if evolved:
-                from .hydro.sphenix import Sphenix
+        with self.timers("setup"):
+            self.scene = scene
+            self.comm = comm if comm is not None else world()
+            self.log = log if self.comm.rank == 0 else (lambda *a, **k: None)
+            self.output_dir = Path(output_dir)
+            _check_writable(self.output_dir, self.comm.rank)
+            self.progress_every = progress_every
+            from .run_control import RunControl
 
-                self.hydro = Sphenix.from_scene(scene)
+            self.control = RunControl.from_scene(scene)
+            scheme = scene["Scheme"]
+            kinematic = (scheme.hydro, scheme.velocity) == ("none", "prescribed")
+            evolved = (scheme.hydro, scheme.velocity) == ("sphenix", "evolved")
+            # Dark matter alone under PM gravity: no gas, so no SPH pass of any kind.
+            gravity_only = (scheme.hydro, scheme.mhd, scheme.velocity, scheme.gravity) == \
+                ("none", "none", "evolved", "pm")
+            if not (kinematic or evolved or gravity_only) or \
+                    (scheme.mhd != "direct_induction" and not gravity_only):
+                raise NotImplementedError(
+                    f"Scheme hydro={scheme.hydro!r}, mhd={scheme.mhd!r}, "
+                    f"velocity={scheme.velocity!r}: this version runs kinematic scenes (hydro "
+                    "'none', velocity 'prescribed') and evolved scenes (hydro 'sphenix', velocity "
+                    "'evolved'), both with mhd 'direct_induction' (for pure hydrodynamics keep mhd "
+                    "'direct_induction' with B = 0), and gravity-only scenes (hydro 'none', mhd "
+                    "'none', velocity 'evolved', gravity 'pm')")
+            if (evolved or gravity_only) and scene["InitialConditions"].particle_load != "file":
+                raise NotImplementedError(
+                    "InitialConditions:particle_load = "
+                    f"{scene['InitialConditions'].particle_load!r}: an evolved-velocity scene reads "
+                    "its initial velocities, internal energies and B (and its dark matter) from an "
+                    "IC file; allowed: 'file'")
+            self.evolved = evolved
+            self.has_gas = not gravity_only
+            self.kernel = self.hydro = self.mhd = self.flow = None
+            # The Ohmic and Dedner operators of the last pass, when they are integrated apart
+            # (MHD:diffusion_integrator = 'rkl2', MHD:cleaning_integrator = 'substeps').
+            self._ohmic = self._cleaning = None
+            if self.has_gas:
+                sph = scene["SPH"]
+                self.kernel = Kernel.from_name(sph.kernel)
+                self.cfl = sph.CFL_condition
+                self.skin = sph.neighbour_skin
+                if evolved:
+                    from .hydro.sphenix import Sphenix
+
+                    self.hydro = Sphenix.from_scene(scene)
+                else:
+                    self.hydro = DensityOnly.from_scene(scene)
+                self.mhd = DirectInduction.from_scene(scene, keep_terms=scheme.metrics)
+                self.flow = None if evolved else _flow_from_scene(scene)
+            # Built once the box is known (from the IC or restart file); None: not a module of
+            # this scene, which then never imports gravity.
+            self.gravity = None
+            self.dm = None  # the dark-matter store, when the IC file has dark matter
+            ti = scene["TimeIntegration"]
+            # Scheme:cosmology: the run variable is ln a (cosmology/step.py); else the time.
+            self.cosmology = None
+            if scheme.cosmology:
+                from .cosmology.step import ComovingIntegration
+
+                try:
+                    self.cosmology = ComovingIntegration.from_scene(scene)
+                except ValueError as err:
+                    raise SimulationError(f"{scene.path}: {err}") from None
+            self.time_end = ti.time_end if self.cosmology is None else self.cosmology.time_end
+            self.dt_max = ti.dt_max
+            self.dt_min = ti.dt_min
+            self._magnetic_energy = None  # of the last checked step (runaway check)
+            self.max_steps = ti.max_steps
+            ic = scene["InitialConditions"]
+            self.box = np.full(3, float(ic.box_size))
+            self.pairs = None
+            self.domain = SlabDomain(self.comm, self.box,
+                                     scene["DomainDecomposition"].rebalance_threshold)
+            if restart is None:
+                self.store = self._initial_conditions()
+                self.state = RunState(time=ti.time_begin if self.cosmology is None
+                                      else self.cosmology.time_begin)
+                if self.cosmology is not None:
+                    self._comoving_initial_conditions(self.cosmology.a_begin)
+                self._build_gravity()
+                self._prepare(first=True)
+                self.state.next_statistics = self.state.time
+                # A comoving run starts its snapshots at a_begin (Snapshots:time_first unused).
+                self.state.next_snapshot = self.state.time if self.cosmology is not None else \
+                    max(self.state.time, scene["Snapshots"].time_first)
             else:
-                self.hydro = DensityOnly.from_scene(scene)
-            self.mhd = DirectInduction.from_scene(scene, keep_terms=scheme.metrics)
-            self.flow = None if evolved else _flow_from_scene(scene)
-        # Built once the box is known (from the IC or restart file); None: not a module of
-        # this scene, which then never imports gravity.
-        self.gravity = None
-        self.dm = None  # the dark-matter store, when the IC file has dark matter
-        ti = scene["TimeIntegration"]
-        # Scheme:cosmology: the run variable is ln a (cosmology/step.py); else the time.
-        self.cosmology = None
-        if scheme.cosmology:
-            from .cosmology.step import ComovingIntegration
-
-            try:
-                self.cosmology = ComovingIntegration.from_scene(scene)
-            except ValueError as err:
-                raise SimulationError(f"{scene.path}: {err}") from None
-        self.time_end = ti.time_end if self.cosmology is None else self.cosmology.time_end
-        self.dt_max = ti.dt_max
-        self.dt_min = ti.dt_min
-        self._magnetic_energy = None  # of the last checked step (runaway check)
-        self.max_steps = ti.max_steps
-        ic = scene["InitialConditions"]
-        self.box = np.full(3, float(ic.box_size))
-        self.pairs = None
-        self.domain = SlabDomain(self.comm, self.box,
-                                 scene["DomainDecomposition"].rebalance_threshold)
-        if restart is None:
-            self.store = self._initial_conditions()
-            self.state = RunState(time=ti.time_begin if self.cosmology is None
-                                  else self.cosmology.time_begin)
-            if self.cosmology is not None:
-                self._comoving_initial_conditions(self.cosmology.a_begin)
-            self._build_gravity()
-            self._prepare(first=True)
-            self.state.next_statistics = self.state.time
-            # A comoving run starts its snapshots at a_begin (Snapshots:time_first unused).
-            self.state.next_snapshot = self.state.time if self.cosmology is not None else \
-                max(self.state.time, scene["Snapshots"].time_first)
-        else:
-            self._exact_momenta: set[int] = set()  # types whose file held CanonicalMomenta
-            self.store, self.state = self._from_restart(restart)
-            if self.cosmology is not None:
-                self.cosmology.to_canonical([st for t, st in self._stores().items()
-                                             if t not in self._exact_momenta],
-                                            math.exp(self.state.time))
-            self._build_gravity()
-            self._prepare(first=False)
-        self.summary = self.rank_summary = None
-        if self.has_gas:
-            self.summary = GlobalSummary(self.mhd.mu0, self.comm, metrics=self.mhd.keep_terms,
-                                         hydro=self.hydro if self.evolved else None)
-            self.rank_summary = GlobalSummary(self.mhd.mu0, SerialComm(),
-                                              metrics=self.mhd.keep_terms)
-        self._metrics_step = -1
-        self._open_statistics(restart_time=None if restart is None else self.state.time)
+                self._exact_momenta: set[int] = set()  # types whose file held CanonicalMomenta
+                self.store, self.state = self._from_restart(restart)
+                if self.cosmology is not None:
+                    self.cosmology.to_canonical([st for t, st in self.stores().items()
+                                                 if t not in self._exact_momenta],
+                                                math.exp(self.state.time))
+                self._build_gravity()
+                self._prepare(first=False)
+            self.summary = self.rank_summary = None
+            if self.has_gas:
+                self.summary = GlobalSummary(self.mhd.mu0, self.comm, metrics=self.mhd.keep_terms,
+                                             hydro=self.hydro if self.evolved else None)
+                self.rank_summary = GlobalSummary(self.mhd.mu0, SerialComm(),
+                                                  metrics=self.mhd.keep_terms)
+            self._metrics_step = -1
+            self._open_statistics(restart_time=None if restart is None else self.state.time)
 
     # ------------------------------------------------------------------ set-up
     def _allocate(self, n: int) -> ParticleStore:
@@ -237,9 +272,9 @@ class Simulation:
     @property
     def n_local(self) -> int:
         """Particles of every type owned by this rank."""
-        return sum(st.n for st in self._stores().values())
+        return sum(st.n for st in self.stores().values())
 
-    def _stores(self) -> dict[int, ParticleStore]:
+    def stores(self) -> dict[int, ParticleStore]:
         """This rank's particle stores by SWIFT particle type (0 gas, 1 dark matter)."""
         out = {GAS: self.store} if self.has_gas else {}
         if self.dm is not None:
@@ -283,12 +318,12 @@ class Simulation:
         """The IC file's peculiar velocities to canonical momenta, after checking its masses
         against the [Cosmology] section."""
         try:
-            self.cosmology.check_masses(self._stores(), self.comm, float(self.box[0]),
+            self.cosmology.check_masses(self.stores(), self.comm, float(self.box[0]),
                                         f"InitialConditions:file_name = "
                                         f"{self.scene['InitialConditions'].file_name!r}")
         except ValueError as err:
             raise SimulationError(str(err)) from None
-        self.cosmology.to_canonical(self._stores().values(), a)
+        self.cosmology.to_canonical(self.stores().values(), a)
 
     def _row_block(self, n_total: int) -> tuple[int, int]:
         """This rank's share of rows [lo, hi) of a particle set read or made whole."""
@@ -383,21 +418,11 @@ class Simulation:
             return
         B_eq = equipartition_field(self.flow.v_rms(), ic.density, self.mhd.mu0)
         v = self.domain.view(s, ("pos", "mass", "rho", "h", "ids"))
-        mode = None
-        if ic.magnetic_field == "abc_eigenmode":
-            from .analysis.reference import abc_leading_mode
-
-            A, B_, C = (float(c) for c in self.flow.coeffs[:3])
-            mode = abc_leading_mode(self.mhd.eta, A, B_, C)[:2]
-        elif ic.magnetic_field == "roberts_eigenmode":
-            from .analysis.reference import roberts_leading_mode
-
-            v0, w0 = (float(c) for c in self.flow.coeffs[:2])
-            mode = roberts_leading_mode(self.mhd.eta, v0=v0, w0=w0)[:2]
         B = make_magnetic_field(ic.magnetic_field, v.pos, v.mass, v.rho, v.h, self.pairs,
                                 self.kernel, self.box, k=ic.beltrami_k,
                                 B_rms_target=ic.B_rms_over_B_eq * B_eq, seed=ic.seed,
-                                n_own=s.n, ids=v.ids, comm=self.comm, mode=mode)
+                                n_own=s.n, ids=v.ids, comm=self.comm, eta=self.mhd.eta,
+                                flow_coeffs=self.flow.coeffs)
         self.mhd.set_initial_field(s, B)
 
     def _prepare(self, first: bool) -> None:
@@ -405,8 +430,8 @@ class Simulation:
         if not self.has_gas:
             self._prepare_gravity_only(first)
             return
-        self._rebuild()
-        self._density()
+        self.rebuild()
+        self.density_pass()
         if first:
             self._initial_field()
         if self.evolved:
@@ -416,16 +441,17 @@ class Simulation:
         flow_velocity(self.flow.fid, self.flow.coeffs, s.pos, s.vel)
         self.mhd.derive(s, s.B_over_rho, s.psi_hat, self.hydro.sound_speeds(s))
         if first:
-            self._induction(s.psi_hat)
-            self._check_finite()
+            self.induction_pass(s.psi_hat)
+            self.check_finite()
         else:
             # Rates are restart state; only the diagnostics are refreshed, into scratch arrays.
             saved = (s.dB_over_rho_dt.copy(), s.dpsi_hat_dt.copy())
-            self._induction(s.psi_hat)
+            self.induction_pass(s.psi_hat)
             s.dB_over_rho_dt, s.dpsi_hat_dt = saved
         if first or self.state.dt <= 0.0:
-            self._choose_dt()
+            self.choose_dt()
 
+    @timed_pass("force")
     def _evolved_forces(self, B_over_rho, psi_hat) -> None:
         """The rates of the current state without a switch update (start, restart)."""
         if self.cosmology is not None:
@@ -444,7 +470,7 @@ class Simulation:
             self._evolved_forces(s.B_over_rho, s.psi_hat)
             # No history at the start: the first step's d(div v)/dt is measured from here.
             s.div_v_previous = s.div_v
-            self._check_finite()
+            self.check_finite()
         else:
             rates = [(s, r) for r in ("accel", "du_dt", "dB_over_rho_dt", "dpsi_hat_dt")]
             if self.dm is not None:
@@ -454,21 +480,25 @@ class Simulation:
             for (st, r), v in zip(rates, saved):
                 st.arrays[r][...] = v
         if first or self.state.dt <= 0.0:
-            self._choose_dt()
+            self.choose_dt()
 
     def _prepare_gravity_only(self, first: bool) -> None:
         """The dark matter's first accelerations (a restart keeps those of its file, the
         rates of the leapfrog)."""
         if first:
-            self._gravity()
-            self._check_finite()
+            self.gravity_pass()
+            self.check_finite()
         if first or self.state.dt <= 0.0:
-            self._choose_dt()
+            self.choose_dt()
 
-    def _gravity(self) -> None:
+    # ------------------------------------------- passes and services of the step modules
+    # The kinematic step below, evolved.py and cosmology/step.py build their steps from
+    # these; each pass counts in its own timer wherever it runs.
+    @timed_pass("gravity")
+    def gravity_pass(self) -> None:
         """PM accelerations of every particle of the run: added to the gas's rates (kept
         apart as grav_accel for its time step) and the dark matter's whole acceleration."""
-        stores = self._stores()
+        stores = self.stores()
         acc = self.gravity.accelerations(list(stores.values()))
         for (part_type, st), a in zip(stores.items(), acc):
             if part_type == DARK_MATTER:
@@ -478,17 +508,19 @@ class Simulation:
                 if self.cosmology is None:  # a comoving run kicks it with its own factor
                     st.accel += a
 
-    def _migrate_dark_matter(self) -> None:
+    def migrate_dark_matter(self) -> None:
         """Dark matter to its slab's rank after a drift (it has no pair list to keep, so it
         moves at every step); it re-balances the slabs only when there is no gas."""
         if self.dm is not None:
             with self.timers("migration"):
                 self.dm, _ = self.domain.migrate(self.dm, rebalance=not self.has_gas)
 
-    def _rebuild(self, passengers: dict | None = None) -> dict:
+    @timed_pass("neighbours")
+    def rebuild(self, passengers: dict | None = None) -> dict:
         """Migrate particles to their slabs (re-balancing if due), sort them for locality,
         choose the ghosts and build the pair list. ``passengers`` (per-particle arrays
-        outside the store) travel with their particles; returns them in the new order."""
+        outside the store) travel with their particles; returns them in the new order.
+        The caller counts the build in ``state.list_builds``."""
         passengers = dict(passengers or {})
         old = self.pairs
         if old is not None and old.n_rows == self.store.n:
@@ -522,8 +554,12 @@ class Simulation:
         return GridChoice(mean_Hb=float(comm.exact_sum(Hb)) / count,
                           max_Hb=comm.max(float(Hb.max()) if Hb.shape[0] else 0.0))
 
-    def _density(self, dmax: float = 0.0, passengers: dict | None = None) -> dict:
-        """The density pass; returns the passengers of any rebuild it needed."""
+    @timed_pass("density")
+    def density_pass(self, dmax: float = 0.0, passengers: dict | None = None) -> dict:
+        """The density pass (h, rho and what the hydro module derives from them) over the
+        current pair list, whose particles may have moved by up to ``dmax`` since it was
+        built; if some h outgrew the list it rebuilds and redoes the pass, on every rank.
+        Returns ``passengers`` (as for ``rebuild``) in the order of any rebuild."""
         passengers = dict(passengers or {})
         for _ in range(4):
             s = self.store
@@ -534,13 +570,18 @@ class Simulation:
                 return passengers
             # Some h outgrew the list (or the ghost layer): widen both around the new h
             # and redo the pass, on every rank.
-            passengers = self._rebuild(passengers)
+            passengers = self.rebuild(passengers)
             self.state.list_builds += 1
             dmax = 0.0
         raise SimulationError(f"smoothing lengths kept outgrowing the neighbour list "
                               f"(step {self.state.step}, {n_over} particles)")
 
-    def _induction(self, psi_hat: np.ndarray, with_terms: bool = True) -> None:
+    @timed_pass("induction")
+    def induction_pass(self, psi_hat: np.ndarray, with_terms: bool = True) -> None:
+        """The MHD pass: rates of B/rho and psi_hat from the state the MHD module derived
+        (``mhd.derive``) and ``psi_hat``; ``with_terms`` keeps the induction terms the
+        metrics read. With the split integrators it also keeps the pass's Ohmic and Dedner
+        operators for ``_split_terms``."""
         view = self.domain.view(self.store, self.mhd.ghost_fields)
         coef = ded = None
         n_pairs = self.pairs.nbr.shape[0]
@@ -627,48 +668,50 @@ class Simulation:
         half = 0.5 * dt
         predicted = {}
         split = self.mhd.super_step or self.mhd.cleaning_substeps
-        for y, r in self.mhd.evolved:
-            Y, R = getattr(s, y), getattr(s, r)
-            Y += half * R
-            if not split:
-                predicted[y] = Y + half * R
-        if split:
-            # The terms integrated apart go between the two half kicks, as S(dt/2) with the
-            # operators at the old positions, then S(dt/2) with the new ones:
-            # y <- y + dt/2 R; y <- S_old(dt/2) y; drift and pass on
-            # y_pred = S_old(dt/2) y + dt/2 R (an O(dt^2) estimate of the end state, so the
-            # rates of the pass stay second order); y <- S_new(dt/2) y; y <- y + dt/2 R_new.
-            # For the remaining terms this is the trapezoidal rule, and the composition is
-            # symmetric, so the splitting is second order (docs/equations.md).
-            s.B_over_rho, s.psi_hat = self._split_terms(s.B_over_rho, s.psi_hat, half, True)
-            q, p = self._split_terms(s.B_over_rho, s.psi_hat, half, True)
-            predicted["B_over_rho"] = q + half * s.dB_over_rho_dt
-            predicted["psi_hat"] = p + half * s.dpsi_hat_dt
         timed = self.timers
+        with timed("kick"):
+            for y, r in self.mhd.evolved:
+                Y, R = getattr(s, y), getattr(s, r)
+                Y += half * R
+                if not split:
+                    predicted[y] = Y + half * R
+            if split:
+                # The terms integrated apart go between the two half kicks, as S(dt/2) with
+                # the operators at the old positions, then S(dt/2) with the new ones:
+                # y <- y + dt/2 R; y <- S_old(dt/2) y; drift and pass on
+                # y_pred = S_old(dt/2) y + dt/2 R (an O(dt^2) estimate of the end state, so
+                # the rates of the pass stay second order); y <- S_new(dt/2) y;
+                # y <- y + dt/2 R_new. For the remaining terms this is the trapezoidal rule,
+                # and the composition is symmetric, so the splitting is second order
+                # (docs/equations.md).
+                s.B_over_rho, s.psi_hat = self._split_terms(s.B_over_rho, s.psi_hat, half, True)
+                q, p = self._split_terms(s.B_over_rho, s.psi_hat, half, True)
+                predicted["B_over_rho"] = q + half * s.dB_over_rho_dt
+                predicted["psi_hat"] = p + half * s.dpsi_hat_dt
         with timed("drift"):
             drift_midpoint(self.flow.fid, self.flow.coeffs, s.pos, dt, self.box)
             self.pairs.note_flow_drift(dt, self.flow.gradient_bound())
             predict_smoothing_lengths(s.h, s.dh_dt, dt)
         st.time += dt
         st.step += 1
-        predicted = self._neighbours_and_density(predicted)
+        predicted = self.neighbours_and_density(predicted)
         s = self.store
         with timed("drift"):
             flow_velocity(self.flow.fid, self.flow.coeffs, s.pos, s.vel)
         B_over_rho_pred, psi_hat_pred = (predicted[y] for y, _ in self.mhd.evolved)
-        output_due = self._output_due()
-        with timed("induction"):
+        output_due = self.output_due()
+        with timed("induction"):  # the pass and the MHD module's state derived for it
             self.mhd.derive(s, B_over_rho_pred, psi_hat_pred, self.hydro.sound_speeds(s))
-            self._induction(psi_hat_pred, with_terms=output_due)
-        if split:
-            s.B_over_rho, s.psi_hat = self._split_terms(s.B_over_rho, s.psi_hat, half, False)
+            self.induction_pass(psi_hat_pred, with_terms=output_due)
         with timed("kick"):
+            if split:
+                s.B_over_rho, s.psi_hat = self._split_terms(s.B_over_rho, s.psi_hat, half, False)
             for y, r in ((getattr(s, y), getattr(s, r)) for y, r in self.mhd.evolved):
                 y += half * r
-            self._check_finite()
-            self._choose_dt()
+            self.check_finite()
+            self.choose_dt()
 
-    def _neighbours_and_density(self, predicted: dict) -> dict:
+    def neighbours_and_density(self, predicted: dict) -> dict:
         """After a drift: the pair list (rebuilt, with migration and re-sorting, if it no
         longer covers every support on some rank; the ``predicted`` arrays travel with
         their particles), then the density pass. Returns ``predicted`` in the new order."""
@@ -680,23 +723,27 @@ class Simulation:
             # (and so every sum order) from that point on.
             if self._snapshot_due() or not comm.min(
                     int(self.pairs.valid(self.kernel.gamma * self.store.h, dmax))):
-                predicted = self._rebuild(predicted)
+                predicted = self.rebuild(predicted)
                 self.state.list_builds += 1
                 dmax = 0.0
-        with self.timers("density"):
-            return self._density(dmax, predicted)
+        return self.density_pass(dmax, predicted)
 
     def _snapshot_due(self) -> bool:
         st = self.state
         return st.time >= st.next_snapshot - 1e-9 * max(1.0, abs(st.time))
 
-    def _output_due(self) -> bool:
-        # The metric ingredients cost a third of the pass: only on steps that end at an output.
+    def output_due(self) -> bool:
+        """Whether the step just drifted to ends at an output (statistics, snapshot or the
+        end): only then does the MHD pass keep the terms of the metrics, which cost a
+        third of the pass."""
         st = self.state
         return st.time >= min(st.next_statistics, st.next_snapshot, self.time_end) - \
             1e-9 * max(1.0, abs(st.time))
 
-    def _choose_dt(self) -> None:
+    def choose_dt(self) -> None:
+        """The next global step (``state.dt`` and ``state.criterion``) from every rank's
+        particles: CFL and the MHD limits of the gas, gravity's, in ln a for a comoving run;
+        raises SimulationError below TimeIntegration:dt_min."""
         s = self.store
         cands = {}
         if self.has_gas:
@@ -740,7 +787,7 @@ class Simulation:
         """The first non-empty ``message`` over the ranks (by rank), on every rank."""
         return next((m for m in self.comm.gather(message) if m), "")
 
-    def _check_finite(self) -> None:
+    def check_finite(self) -> None:
         """Raise, on every rank together, if any rank holds a non-finite value."""
         checks = []
         if self.has_gas:
@@ -886,21 +933,19 @@ class Simulation:
         st = self.state
         tol = 1e-9 * max(1.0, abs(st.time))
         if st.time >= st.next_statistics - tol:
-            with self.timers("statistics"):
-                self.write_statistics()
+            self.write_statistics()
             st.next_statistics += stats_dt
             # Without exact times a step may pass several line times: one line for them.
             while st.next_statistics <= st.time + tol:
                 st.next_statistics += stats_dt
         if st.time >= st.next_snapshot - tol:
             st.next_snapshot += snap_dt
-            with self.timers("snapshots"):
-                self.write_snapshot()
+            self.write_snapshot()
 
     # ------------------------------------------------------------------ outputs
     def _open_statistics(self, restart_time):
         """Rank 0 writes the global statistics and, in a second file, one row per rank."""
-        from .io.statistics import StatisticsFile
+        from .io.statistics import StatisticsFile, statistics_columns as file_columns
 
         self.statistics = self.rank_statistics = None
         if self.comm.rank != 0:
@@ -912,9 +957,18 @@ class Simulation:
                                      dark_matter=self.dm is not None,
                                      cosmology=self.cosmology is not None),
             restart_time=restart_time)
-        self.rank_statistics = StatisticsFile(
-            path.with_name(f"{path.stem}_ranks{path.suffix}"),
-            rank_statistics_columns(metrics, gas=self.has_gas), restart_time=restart_time)
+        ranks_path = path.with_name(f"{path.stem}_ranks{path.suffix}")
+        ranks_columns = rank_statistics_columns(metrics, gas=self.has_gas)
+        if restart_time is not None and ranks_path.exists() and \
+                [c.name for c in file_columns(ranks_path)] != [c[0] for c in ranks_columns]:
+            # Written by an earlier version with other timers: its rows are kept aside, and
+            # the restarted run starts a new file (the wall columns restart at 0 anyway).
+            kept = ranks_path.with_name(f"{ranks_path.name}.before_restart")
+            os.replace(ranks_path, kept)
+            self.log(f"{ranks_path.name} has the columns of an earlier version: kept as "
+                     f"{kept.name}, a new one started")
+        self.rank_statistics = StatisticsFile(ranks_path, ranks_columns,
+                                              restart_time=restart_time)
 
     def _close_statistics(self) -> None:
         for f in (self.statistics, self.rank_statistics):
@@ -929,6 +983,7 @@ class Simulation:
             compute_metrics(self.store, self.mhd.mu0)
             self._metrics_step = self.state.step
 
+    @timed_pass("statistics")
     def write_statistics(self) -> None:
         st = self.state
         self._update_metrics()
@@ -947,7 +1002,8 @@ class Simulation:
             row.update(statistics_fields(self))
         mine = rank_statistics_row(self.rank_summary.compute(self.store) if self.has_gas else {},
                                    self.comm.rank, self.n_local, self.domain.n_ghost,
-                                   self.timers, t=st.time, step=st.step)
+                                   self.timers.so_far(), t=st.time, step=st.step,
+                                   wall=self.timers.elapsed())
         rows = self.comm.gather(mine)
         if self.statistics is not None:
             self.statistics.write(row)
@@ -964,6 +1020,7 @@ class Simulation:
         d.mkdir(parents=True, exist_ok=True)
         return d / f"{'crash' if crash else sn.basename}_{index:04d}.hdf5"
 
+    @timed_pass("snapshots")
     def write_snapshot(self, crash: bool = False, kind: str = "snapshot") -> Path:
         """A snapshot of the current state. ``crash`` names it crash_NNNN (not a restart
         point of the regular sequence: the state may be the one that failed); ``kind =
@@ -980,7 +1037,7 @@ class Simulation:
                       units={"U_M": units.UnitMass_in_cgs, "U_L": units.UnitLength_in_cgs,
                              "U_t": units.UnitLength_in_cgs / units.UnitVelocity_in_cgs,
                              "U_I": units.UnitCurrent_in_cgs, "U_T": units.UnitTemp_in_cgs})
-        stores = self._stores()
+        stores = self.stores()
         if self.cosmology is not None:
             # Cosmic time, a, z and /Cosmology; velocities written as peculiar ones.
             timing = self.cosmology.header_fields(st.time)

@@ -24,7 +24,8 @@ def evolved_forces(sim, B_over_rho: np.ndarray, psi_hat: np.ndarray, dt_switch: 
                    with_terms: bool) -> None:
     """All rates from the current positions, densities and the given (predicted) state.
     Each pair loop reads its neighbours through a domain view, whose ghosts are refreshed
-    with the fields it declares after the per-particle updates they depend on."""
+    with the fields it declares after the per-particle updates they depend on. The passes
+    count in their own timers; the caller times the rest (EoS, B from B/rho, switches)."""
     s = sim.store
     hydro, mhd = sim.hydro, sim.mhd
     timed = sim.timers
@@ -34,13 +35,11 @@ def evolved_forces(sim, B_over_rho: np.ndarray, psi_hat: np.ndarray, dt_switch: 
         curl_v, v_sig = hydro.gradient(sim.domain.view(s, hydro.gradient_ghost_fields),
                                        sim.box, sim.pairs)
     hydro.update_switches(s, curl_v, s.c_h, v_sig, dt_switch)
-    with timed("induction"):
-        sim._induction(psi_hat, with_terms=with_terms)
+    sim.induction_pass(psi_hat, with_terms=with_terms)
     with timed("hydro_force"):
         hydro.force(sim.domain.view(s, hydro.force_ghost_fields), sim.box, sim.pairs, mhd)
     if sim.gravity is not None:
-        with timed("gravity"):
-            sim._gravity()
+        sim.gravity_pass()
 
 
 def drift(pos: np.ndarray, vel: np.ndarray, dt: float, box: np.ndarray) -> None:
@@ -60,7 +59,7 @@ def drift_dark_matter(sim, dt: float) -> None:
     """Drift the dark matter and send it to its slab's rank."""
     if sim.dm is not None:
         drift(sim.dm.pos, sim.dm.vel, dt, sim.box)
-        sim._migrate_dark_matter()
+        sim.migrate_dark_matter()
 
 
 def gravity_only_step(sim) -> None:
@@ -74,12 +73,11 @@ def gravity_only_step(sim) -> None:
         drift_dark_matter(sim, dt)
     st.time += dt
     st.step += 1
-    with timed("gravity"):
-        sim._gravity()
+    sim.gravity_pass()
     with timed("kick"):
         kick_dark_matter(sim, 0.5 * dt)
-        sim._check_finite()
-        sim._choose_dt()
+        sim.check_finite()
+        sim.choose_dt()
 
 
 def evolved_step(sim) -> None:
@@ -104,9 +102,9 @@ def evolved_step(sim) -> None:
     st.time += dt
     st.step += 1
     # A rebuild may migrate and re-sort the particles: the store is fetched again after it.
-    predicted = sim._neighbours_and_density(predicted)
+    predicted = sim.neighbours_and_density(predicted)
     s = sim.store
-    output_due = sim._output_due()
+    output_due = sim.output_due()
     v_kicked = s.vel.copy()
     u_kicked = s.u.copy()
     s.vel = predicted["vel"]
@@ -120,5 +118,5 @@ def evolved_step(sim) -> None:
             y += half * r
         hydro.kick(s, half)
         kick_dark_matter(sim, half)
-        sim._check_finite()
-        sim._choose_dt()
+        sim.check_finite()
+        sim.choose_dt()

@@ -14,7 +14,7 @@ from __future__ import annotations
 
 import math
 
-from .config import REQUIRED, Param, Rule, Schema, Section, Violation, scheme_is, scheme_is_not
+from .schema import REQUIRED, Param, Rule, Schema, Section, Violation, scheme_is, scheme_is_not
 
 __all__ = ["SCHEME", "SECTIONS", "RULES", "FAMILIES", "RESERVED_SECTIONS", "SCHEMA"]
 

@@ -137,10 +137,15 @@ class GlobalSummary:
         }
 
 
-# Wall-clock timers reported per rank, exclusive (engine.PassTimers): a list rebuild's
-# migration and ghosts are not in neighbours or density; "force" is what the evolved step's
-# force phase spends outside its passes (equation of state, B from B/rho, switches).
-TIMED_PASSES = ("drift", "neighbours", "migration", "ghosts", "density", "gradient",
+# Wall-clock timers reported per rank, exclusive (engine.PassTimers), so that they add up
+# to the rank's total "wall" but for the run loop's own bookkeeping: "setup" is the set-up
+# outside the passes it runs (reading the ICs or restart file, the initial field); a pass
+# counts in its column wherever it runs (set-up, step, outputs); "neighbours" is the list
+# check and build outside a rebuild's migration and ghosts; "force" is what the evolved
+# step's force phase spends outside its passes (equation of state, B from B/rho,
+# switches); "kick" includes the time-step choice and the finiteness check; "snapshots"
+# includes restart and crash files.
+TIMED_PASSES = ("setup", "drift", "neighbours", "migration", "ghosts", "density", "gradient",
                 "induction", "diffusion", "cleaning", "hydro_force", "gravity", "force", "kick",
                 "statistics", "snapshots")
 # Global statistics repeated per rank: the rank's own particles only.
@@ -157,7 +162,9 @@ def rank_statistics_columns(metrics: bool, gas: bool = True):
     cols = [("t", "U_t", "simulation time"), ("step", "", "step number"),
             ("rank", "", "MPI rank the row describes"),
             ("n_own", "", "particles owned by the rank"),
-            ("n_ghost", "", "ghost copies held by the rank")]
+            ("n_ghost", "", "ghost copies held by the rank"),
+            ("wall", "s", "wall-clock seconds since this rank's run began (set-up included); "
+                          "the wall_ columns add up to it")]
     cols += [(f"wall_{p}", "s", f"wall-clock seconds in {p} so far on this rank")
              for p in TIMED_PASSES]
     for name in (_PER_RANK if gas else ()) + (_PER_RANK_METRICS if metrics else ()):
@@ -168,7 +175,9 @@ def rank_statistics_columns(metrics: bool, gas: bool = True):
 
 def rank_statistics_row(values: dict, rank: int, n_own: int, n_ghost: int, timers,
                         **extra) -> dict:
-    """One per-rank row from ``values`` (a summary over the rank's own particles)."""
+    """One per-rank row from ``values`` (a summary over the rank's own particles) and
+    ``timers`` (seconds per pass, ``PassTimers.so_far()``); ``extra`` holds t, step and the
+    rank's total wall seconds."""
     row = dict(extra, rank=rank, n_own=n_own, n_ghost=n_ghost)
     row.update({f"wall_{p}": float(timers.get(p, 0.0)) for p in TIMED_PASSES})
     row.update({k: values[k] for k in _PER_RANK + _PER_RANK_METRICS if k in values})

@@ -68,7 +68,7 @@ class Run:
         return Path(root) / self.name
 
 
-def _last_snapshot(out: Path) -> Path | None:
+def last_restart_point(out: Path) -> Path | None:
     """The latest restart point: the last snapshot, or the restart file a stopped run
     (signal, wall-clock limit) wrote after it."""
     snaps = sorted(out.glob("snapshot_*.hdf5"))
@@ -227,7 +227,7 @@ def _execute_locked(run: Run, out: Path, threads: int, log, progress=None) -> Pa
         cmd = [_mpiexec(), "-n", str(run.ranks)] + cmd
     for o in run.overrides:
         cmd += ["--set", o]
-    snap = _last_snapshot(out)
+    snap = last_restart_point(out)
     if snap is not None:
         cmd += ["--restart", str(snap)]
     env = dict(os.environ, NUMBA_NUM_THREADS=str(threads))

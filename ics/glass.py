@@ -56,7 +56,7 @@ from cosmo_spmhd.neighbours import build_pair_list, min_image
 from cosmo_spmhd.particle_load import prepare_load
 
 from . import cache as _cache
-from .lattice import _box3, _check_n, random_positions, wrap
+from .lattice import box_sides, check_n_side, random_positions, wrap
 
 # 1: lattice start; 2: Poisson start, unsorted; 3: Poisson start in cell order
 ALGORITHM_VERSION = 3
@@ -215,7 +215,7 @@ def glass_path(n_side: int, kernel="cubic_spline", eta: float = 1.2348, seed: in
 def generate_glass(n_side: int, kernel="cubic_spline", eta: float = 1.2348,
                    seed: int = 1) -> tuple[np.ndarray, dict]:
     """Uncached unit-box glass of n_side^3 particles: (pos in [0,1)^3, info)."""
-    n = _check_n(n_side)
+    n = check_n_side(n_side)
     start = random_positions(n ** 3, 1.0, seed)
     # Cell order (cells of ~2 spacings, x slowest): neighbours are then close in
     # memory during the relaxation, and the returned load keeps that locality.
@@ -233,8 +233,8 @@ def glass(n_side: int, box, *, kernel="cubic_spline", eta: float = 1.2348, seed:
     side lengths; a non-cubic box stretches the glass anisotropically). With ``cache`` the unit glass is read from / written to
     ``<cache>/glass/`` (see ``glass_path``).
     """
-    n = _check_n(n_side)
-    b = _box3(box)
+    n = check_n_side(n_side)
+    b = box_sides(box)
     K = _kernel(kernel)
     path = glass_path(n, K, eta, seed)
     unit = None
@@ -258,7 +258,7 @@ def glass(n_side: int, box, *, kernel="cubic_spline", eta: float = 1.2348, seed:
 
 def sph_density(pos: np.ndarray, box, kernel="cubic_spline", eta: float = 1.2348):
     """SPH density of a load with h iterated to the target (see ``prepare_load``)."""
-    return prepare_load(pos, _box3(box), kernel=kernel, eta=eta, h_tolerance=1e-6, skin=0.2)
+    return prepare_load(pos, box_sides(box), kernel=kernel, eta=eta, h_tolerance=1e-6, skin=0.2)
 
 
 @nb.njit(parallel=True, cache=True)
@@ -293,7 +293,7 @@ def grad_one(pos, box, state, kernel="cubic_spline") -> np.ndarray:
     K = _kernel(kernel)
     out = np.empty((pos.shape[0], 3))
     _grad_one(K.kid, K.gamma, np.ascontiguousarray(pos, dtype=np.float64), state.mass,
-              state.rho, state.h, _box3(box), state.pairs.offsets, state.pairs.nbr, out)
+              state.rho, state.h, box_sides(box), state.pairs.offsets, state.pairs.nbr, out)
     return out
 
 
@@ -301,7 +301,7 @@ def nearest_separation(pos, box) -> np.ndarray:
     """Distance from each particle to its nearest (periodic) neighbour."""
     from scipy.spatial import cKDTree
 
-    b = _box3(box)
+    b = box_sides(box)
     tree = cKDTree(pos, boxsize=b)
     d, _ = tree.query(pos, k=2)
     return d[:, 1]
@@ -312,7 +312,7 @@ def lattice_memory(pos, box, n_side: int) -> float:
 
     N for the cubic lattice, ~1 for a Poisson load; a glass has S(G) = O(1).
     """
-    b = _box3(box)
+    b = box_sides(box)
     n = pos.shape[0]
     s = 0.0
     for d in range(3):
@@ -330,7 +330,7 @@ def load_quality(pos, box, kernel="cubic_spline", eta: float = 1.2348) -> dict:
     particles of |<grad 1>_a| h_a; S_lattice: ``lattice_memory`` at the
     cubic-lattice vectors of n_side = round(N^(1/3)).
     """
-    b = _box3(box)
+    b = box_sides(box)
     pos = np.ascontiguousarray(pos, dtype=np.float64)
     n = pos.shape[0]
     st = sph_density(pos, b, kernel, eta)

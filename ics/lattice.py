@@ -10,14 +10,17 @@ from __future__ import annotations
 import numpy as np
 
 
-def _box3(box) -> np.ndarray:
+def box_sides(box) -> np.ndarray:
+    """The three side lengths of ``box`` (a scalar or three lengths), checked positive and
+    finite; a new float64 array."""
     b = np.broadcast_to(np.asarray(box, dtype=np.float64), (3,)).copy()
     if not np.all(np.isfinite(b)) or np.any(b <= 0.0):
         raise ValueError(f"box must be positive and finite, got {box!r}")
     return b
 
 
-def _check_n(n_side) -> int:
+def check_n_side(n_side) -> int:
+    """``n_side`` as an int, checked to be a positive integer."""
     if int(n_side) != n_side or int(n_side) < 1:
         raise ValueError(f"n_side must be a positive integer, got {n_side!r}")
     return int(n_side)
@@ -25,7 +28,7 @@ def _check_n(n_side) -> int:
 
 def wrap(pos: np.ndarray, box) -> np.ndarray:
     """Map positions into [0, L) in place (also fixes values that round up to L)."""
-    b = _box3(box)
+    b = box_sides(box)
     np.mod(pos, b, out=pos)
     # np.mod can return exactly L for tiny negative inputs.
     over = pos >= b
@@ -39,8 +42,8 @@ def cubic_lattice(n_side: int, box) -> np.ndarray:
 
     Ordering is x slowest, z fastest (C order of the (ix, iy, iz) index).
     """
-    n = _check_n(n_side)
-    b = _box3(box)
+    n = check_n_side(n_side)
+    b = box_sides(box)
     c = (np.arange(n, dtype=np.float64) + 0.5) / n
     gx, gy, gz = np.meshgrid(c, c, c, indexing="ij")
     pos = np.stack([gx.ravel(), gy.ravel(), gz.ravel()], axis=1) * b
@@ -55,8 +58,8 @@ def perturbed_lattice(n_side: int, box, amplitude: float, seed: int) -> np.ndarr
     particle per lattice cell, whose structure factor has no Bragg peaks at all
     (every reciprocal-lattice vector is suppressed by sinc(pi n) = 0).
     """
-    n = _check_n(n_side)
-    b = _box3(box)
+    n = check_n_side(n_side)
+    b = box_sides(box)
     if not (amplitude >= 0.0):
         raise ValueError(f"amplitude must be >= 0, got {amplitude!r}")
     rng = np.random.Generator(np.random.PCG64(seed))
@@ -68,6 +71,6 @@ def perturbed_lattice(n_side: int, box, amplitude: float, seed: int) -> np.ndarr
 
 def random_positions(n: int, box, seed: int) -> np.ndarray:
     """n uniformly random (Poisson) positions in [0, L), Generator(PCG64(seed))."""
-    b = _box3(box)
+    b = box_sides(box)
     rng = np.random.Generator(np.random.PCG64(seed))
     return wrap(rng.uniform(0.0, 1.0, size=(int(n), 3)) * b, b)

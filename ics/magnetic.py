@@ -25,9 +25,10 @@ Kinds (``make_magnetic_field``):
   ("random ICs without bulk MF");
 * ``random_field``: random B vectors, a deliberate monopole (section 3.5);
 * ``abc_eigenmode``: the leading eigenmode of the ABC flow at the run's resistivity, from
-  the Fourier-Galerkin reference (``analysis.reference.abc_leading_mode``), sampled at the
-  particles: a seed without transient, for measuring the numerical growth-rate error;
-* ``roberts_eigenmode``: the same for Roberts flow I (``analysis.reference.roberts_leading_mode``,
+  the Fourier-Galerkin reference (``cosmo_spmhd.reference_solver.abc_leading_mode``, through
+  ``leading_eigenmode``), sampled at the particles: a seed without transient, for
+  measuring the numerical growth-rate error;
+* ``roberts_eigenmode``: the same for Roberts flow I (``reference_solver.roberts_leading_mode``,
   kz = 1);
 * ``none``: B = 0.
 
@@ -53,10 +54,12 @@ import numpy as np
 from cosmo_spmhd.kernels import Kernel, kernel_terms
 from cosmo_spmhd.neighbours import min_image
 
-from .lattice import _box3
+from .lattice import box_sides
 
 KINDS = ("beltrami", "random_potential", "random_potential_no_bulk", "random_field", "abc_eigenmode", "roberts_eigenmode",
          "none")
+# The eigenmode kinds and the prescribed flow each is the leading mode of.
+EIGENMODE_FLOWS = {"abc_eigenmode": "abc", "roberts_eigenmode": "roberts"}
 
 
 def _kernel(kernel) -> Kernel:
@@ -191,7 +194,7 @@ def sph_curl(pos, mass, rho, h, A, pairs, kernel, box) -> np.ndarray:
     _sph_curl(K.kid, K.gamma, np.ascontiguousarray(pos, dtype=np.float64),
               np.ascontiguousarray(np.broadcast_to(mass, (n,)), dtype=np.float64),
               np.ascontiguousarray(np.broadcast_to(rho, (n,)), dtype=np.float64),
-              h, np.ascontiguousarray(A, dtype=np.float64), _box3(box),
+              h, np.ascontiguousarray(A, dtype=np.float64), box_sides(box),
               pairs.offsets, pairs.nbr, out)
     return out
 
@@ -241,7 +244,7 @@ def _fourier_sum(pos, kf, lattice, b_re, b_im, nmax, out):
 
 def fourier_field(pos: np.ndarray, lattice: np.ndarray, b: np.ndarray, box) -> np.ndarray:
     """B(x) = Re sum_k b_k exp(i k . x) at the particles, k = 2 pi lattice / box (cubic)."""
-    L = float(_box3(box)[0])
+    L = float(box_sides(box)[0])
     lattice = np.ascontiguousarray(lattice, dtype=np.int64)
     b = np.asarray(b, dtype=complex)
     out = np.empty((pos.shape[0], 3))
@@ -252,7 +255,7 @@ def fourier_field(pos: np.ndarray, lattice: np.ndarray, b: np.ndarray, box) -> n
 
 
 def _check_periodic_k(k: float, box) -> None:
-    b = _box3(box)
+    b = box_sides(box)
     waves = k * b / (2.0 * math.pi)
     if not np.allclose(waves, np.round(waves), rtol=0.0, atol=1e-6) or np.any(np.round(waves) == 0):
         raise ValueError(
@@ -260,13 +263,31 @@ def _check_periodic_k(k: float, box) -> None:
             f"k L / 2 pi = {waves.tolist()} must be nonzero integers")
 
 
+def leading_eigenmode(kind: str, eta: float, flow_coeffs) -> tuple[np.ndarray, np.ndarray]:
+    """(lattice, b) of the eigenmode kind ``kind`` (``EIGENMODE_FLOWS``): the Fourier mode
+    (``fourier_field``) of the leading eigenmode of the prescribed flow at resistivity
+    ``eta``, from the reference solver. ``flow_coeffs``: the flow's coefficients in the
+    order of ``cosmo_spmhd.forcing.PrescribedFlow`` (ABC: A, B, C; Roberts: v0, w0)."""
+    from cosmo_spmhd import reference_solver
+
+    if kind == "abc_eigenmode":
+        A, B, C = (float(c) for c in flow_coeffs[:3])
+        return reference_solver.abc_leading_mode(eta, A, B, C)[:2]
+    if kind == "roberts_eigenmode":
+        v0, w0 = (float(c) for c in flow_coeffs[:2])
+        return reference_solver.roberts_leading_mode(eta, v0=v0, w0=w0)[:2]
+    raise ValueError(f"{kind!r} is not an eigenmode kind; allowed: {list(EIGENMODE_FLOWS)}")
+
+
 def make_magnetic_field(kind: str, pos, mass, rho, h, pairs, kernel, box, *, k: float = 1.0,
                         B_rms_target: float, seed: int = 1, n_own: int | None = None,
-                        ids=None, comm=None, mode=None) -> np.ndarray:
+                        ids=None, comm=None, eta: float | None = None,
+                        flow_coeffs=None) -> np.ndarray:
     """The initial B of one of ``KINDS``, normalised to a volume-weighted rms of B_rms_target.
 
     ``h`` and ``pairs`` (and ``kernel``) are only used by the random-potential kinds;
-    ``mode`` = (lattice, b) is the Fourier mode of the eigenmode kinds (``fourier_field``).
+    the eigenmode kinds need the resistivity ``eta`` and the coefficients of the prescribed
+    flow (``leading_eigenmode``).
     ``k`` is the Beltrami wavenumber in inverse length units (paper: k = 2 pi / L);
     it must fit the periodic box. Returns B for the first ``n_own`` rows (default all);
     the rows after them (ghosts) are read as neighbours only. With ``ids`` random values
@@ -288,10 +309,14 @@ def make_magnetic_field(kind: str, pos, mass, rho, h, pairs, kernel, box, *, k: 
     if kind == "beltrami":
         _check_periodic_k(k, box)
         B = beltrami(pos[:n], k, 1.0)
-    elif kind in ("abc_eigenmode", "roberts_eigenmode"):
-        if mode is None:
-            raise ValueError(f"magnetic field kind {kind!r} needs its mode (lattice, b)")
-        B = fourier_field(pos[:n], mode[0], mode[1], box)
+    elif kind in EIGENMODE_FLOWS:
+        if eta is None or flow_coeffs is None:
+            raise ValueError(f"magnetic field kind {kind!r} needs the resistivity eta and the "
+                             f"coefficients of the {EIGENMODE_FLOWS[kind]} flow")
+        lattice, b = leading_eigenmode(kind, eta, flow_coeffs)
+        if comm is not None:  # one mode for all ranks, whatever each solver returned
+            lattice, b = comm.bcast((lattice, b))
+        B = fourier_field(pos[:n], lattice, b, box)
     elif kind == "random_field":
         B = random_field(pos[:n], seed, ids=None if ids is None else ids[:n], n_total=n_total)
     else:

@@ -37,7 +37,8 @@ import h5py
 import numpy as np
 
 from cosmo_spmhd.cosmology.comoving import a_exponents
-from cosmo_spmhd.io.snapshot import UNIT_KEYS, _bytes, _cgs_expression, _cgs_factor, _set_attrs, _unwrap
+from cosmo_spmhd.io.attributes import (UNIT_KEYS, UNIT_ORDER, bytes_attr, cgs_expression,
+                                     cgs_factor, set_attrs, unwrap)
 from cosmo_spmhd.cosmology.units import COSMO_UNITS, UNIT_EXPONENTS, UnitSystem
 
 from .cosmological import CosmologicalICs, ParticleSet
@@ -45,7 +46,6 @@ from .cosmological import CosmologicalICs, ParticleSet
 __all__ = ["write_swift_ics", "read_swift_ics", "IC_FIELDS"]
 
 _N_TYPES = 7
-_UNIT_ORDER = ("U_M", "U_L", "U_t", "U_I", "U_T")
 
 # attribute of ParticleSet -> (IC dataset name, unit exponents, a-exponent key, dtype)
 IC_FIELDS = {
@@ -62,8 +62,8 @@ _REQUIRED = ("pos", "vel", "ids")
 
 
 def _dataset_attrs(exps, a_exp: float, units: dict, a: float) -> dict:
-    conv = _cgs_factor(units, exps)
-    attrs = {f"{k} exponent": np.array([float(e)]) for k, e in zip(_UNIT_ORDER, exps)}
+    conv = cgs_factor(units, exps)
+    attrs = {f"{k} exponent": np.array([float(e)]) for k, e in zip(UNIT_ORDER, exps)}
     attrs.update({
         "a-scale exponent": np.array([a_exp]),
         "h-scale exponent": np.array([0.0]),
@@ -72,7 +72,7 @@ def _dataset_attrs(exps, a_exp: float, units: dict, a: float) -> dict:
         "Conversion factor to CGS (not including cosmological corrections)": np.array([conv]),
         "Conversion factor to physical CGS (including cosmological corrections)":
             np.array([conv * a ** a_exp]),
-        "Expression for physical CGS units": _bytes(_cgs_expression(exps, a_exp)),
+        "Expression for physical CGS units": bytes_attr(cgs_expression(exps, a_exp)),
     })
     return attrs
 
@@ -93,7 +93,7 @@ def write_swift_ics(path, ics: CosmologicalICs, cosmology, *, double_precision: 
     tmp = f"{path}.tmp"
     try:
         with h5py.File(tmp, "w") as f:
-            _set_attrs(f.create_group("Header"), {
+            set_attrs(f.create_group("Header"), {
                 "BoxSize": np.full(3, float(ics.box)),
                 "NumPart_ThisFile": num,
                 "NumPart_Total": (num & 0xFFFFFFFF).astype("u4"),
@@ -111,9 +111,9 @@ def write_swift_ics(path, ics: CosmologicalICs, cosmology, *, double_precision: 
                 "RunName": "cosmological initial conditions",
                 "Code": "cosmo_spmhd",
             })
-            _set_attrs(f.create_group("Units"), {UNIT_KEYS[k]: float(cgs[k]) for k in _UNIT_ORDER})
-            _set_attrs(f.create_group("Code"), {"Code": "SWIFT", "Code name": "cosmo_spmhd"})
-            _set_attrs(f.create_group("Cosmology"),
+            set_attrs(f.create_group("Units"), {UNIT_KEYS[k]: float(cgs[k]) for k in UNIT_ORDER})
+            set_attrs(f.create_group("Code"), {"Code": "SWIFT", "Code name": "cosmo_spmhd"})
+            set_attrs(f.create_group("Cosmology"),
                        cosmology.swift_attributes(ics.a, ics.a, a_end))
             for t, s in species:
                 if s is None:
@@ -126,7 +126,7 @@ def write_swift_ics(path, ics: CosmologicalICs, cosmology, *, double_precision: 
                     if double_precision and dtype == "f4":
                         dtype = "f8"
                     d = g.create_dataset(name, data=np.asarray(value).astype(dtype))
-                    _set_attrs(d, _dataset_attrs(exps, exps_a[a_key], cgs, float(ics.a)))
+                    set_attrs(d, _dataset_attrs(exps, exps_a[a_key], cgs, float(ics.a)))
         os.replace(tmp, path)
     except BaseException:
         if os.path.exists(tmp):
@@ -138,8 +138,8 @@ def _file_units_ratio(f, exps, units: UnitSystem) -> float:
     """Factor from the file's internal units to ours for a quantity with ``exps``."""
     if "Units" not in f:
         return 1.0
-    file_cgs = {k: float(_unwrap(f["Units"].attrs[UNIT_KEYS[k]])) for k in _UNIT_ORDER}
-    return _cgs_factor(file_cgs, exps) / _cgs_factor(units.cgs_base_units(), exps)
+    file_cgs = {k: float(unwrap(f["Units"].attrs[UNIT_KEYS[k]])) for k in UNIT_ORDER}
+    return cgs_factor(file_cgs, exps) / cgs_factor(units.cgs_base_units(), exps)
 
 
 def read_swift_ics(path, *, h_factors: bool = False, gadget_velocities: bool = False,
@@ -148,7 +148,7 @@ def read_swift_ics(path, *, h_factors: bool = False, gadget_velocities: bool = F
     with h5py.File(path, "r") as f:
         if "Header" not in f:
             raise ValueError(f"{path}: no /Header group; not a SWIFT/Gadget HDF5 IC file")
-        hdr = {k: _unwrap(v) for k, v in f["Header"].attrs.items()}
+        hdr = {k: unwrap(v) for k, v in f["Header"].attrs.items()}
         for key in ("BoxSize", "NumPart_ThisFile"):
             if key not in hdr:
                 raise ValueError(f"{path}: /Header lacks the required attribute {key!r}")
@@ -162,7 +162,7 @@ def read_swift_ics(path, *, h_factors: bool = False, gadget_velocities: bool = F
         h = 1.0
         if h_factors:
             if "Cosmology" in f and "h" in f["Cosmology"].attrs:
-                h = float(_unwrap(f["Cosmology"].attrs["h"]))
+                h = float(unwrap(f["Cosmology"].attrs["h"]))
             elif "HubbleParam" in hdr:
                 h = float(hdr["HubbleParam"])
             else:

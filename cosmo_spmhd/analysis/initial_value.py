@@ -7,7 +7,7 @@ mode is overtaken for a long time by modes decaying at -0.05 and -0.07. Whether 
 measured ln B_rms(t) has reached the eigenmode, and how much of its slope in a window is
 numerical, cannot be read from the eigenvalue alone. Here the particle field of a
 snapshot is projected on the Fourier-Galerkin basis of the spectral reference
-(``reference.py``) and evolved exactly, so the run and the exact evolution of the same
+(``cosmo_spmhd.reference_solver``) and evolved exactly, so the run and the exact evolution of the same
 field can be put side by side over any window.
 
 Projection: b_k = (1/V) sum_a V_a B_a exp(-i k . x_a) with V_a = m_a / rho_a, for the
@@ -24,8 +24,9 @@ from dataclasses import dataclass
 import numpy as np
 import scipy.sparse
 
-from .reference import (SQRT3, _abc_lattice, _abc_velocity, _evolve, _fourier_coefficients,
-                        _solenoidal_basis, abc_default_nmax, abc_operator)
+from ..reference_solver import (SQRT3, abc_default_nmax, abc_lattice, abc_operator,
+                                abc_velocity, evolve_modes, fourier_coefficients,
+                                solenoidal_basis)
 
 
 @dataclass(frozen=True)
@@ -68,11 +69,11 @@ def abc_continuation(pos, B, volume, eta: float, t, box: float = 2.0 * math.pi,
     if t.ndim != 1 or t.size < 2 or np.any(np.diff(t) <= 0):
         raise ValueError("t must be an increasing 1-d array of at least two times")
     nmax = abc_default_nmax(math.sqrt(A * A + Bc * Bc + C * C) / eta) if nmax is None else nmax
-    lattice = _abc_lattice(nmax, "sphere")
+    lattice = abc_lattice(nmax, "sphere")
     kphys = lattice.astype(float)
     bk = particle_fourier_coefficients(pos, B, volume, lattice, box)
     b0 = (volume[:, None] * B).sum(axis=0) / box ** 3
-    e1, e2 = _solenoidal_basis(kphys)
+    e1, e2 = solenoidal_basis(kphys)
     khat = kphys / np.linalg.norm(kphys, axis=1)[:, None]
     longitudinal = np.abs(np.einsum("ij,ij->i", bk, khat)) ** 2
     total = (np.abs(bk) ** 2).sum(axis=1)
@@ -83,7 +84,7 @@ def abc_continuation(pos, B, volume, eta: float, t, box: float = 2.0 * math.pi,
     amp[-1] = 1.0
     L = abc_operator(eta, A, Bc, C, nmax=nmax, truncation="sphere")
     # The mean field drives the modes k = q: d b_q/dt gets i q x (v_q x b_0).
-    ql, vq = _fourier_coefficients(_abc_velocity(A, Bc, C))
+    ql, vq = fourier_coefficients(abc_velocity(A, Bc, C))
     index = {tuple(k): i for i, k in enumerate(lattice)}
     src = np.zeros(2 * n, dtype=complex)
     for q, v in zip(ql, vq):
@@ -95,7 +96,7 @@ def abc_continuation(pos, B, volume, eta: float, t, box: float = 2.0 * math.pi,
         src[2 * i + 1] += np.dot(e2[i], f)
     M = scipy.sparse.bmat([[L, scipy.sparse.csc_matrix(src[:, None])],
                            [None, scipy.sparse.csc_matrix((1, 1), dtype=complex)]]).tocsc()
-    traj = _evolve(M, amp, t - t[0])
+    traj = evolve_modes(M, amp, t - t[0])
     power = np.sum(np.abs(traj[:, :-1]) ** 2, axis=1) + float(np.dot(b0, b0))
     projected = math.sqrt(float(np.sum(np.abs(amp[:-1]) ** 2) + np.dot(b0, b0)))
     particle = math.sqrt(float((volume * (B * B).sum(axis=1)).sum() / volume.sum()))

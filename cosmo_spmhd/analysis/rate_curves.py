@@ -19,7 +19,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .work_precision import ETA, _groups, _label
+from .sweep_rows import ETA, group_label, group_rows
 
 #: smallest eta of the Roberts reference curve; one point at 1e-3 takes ~170 s (the
 #: truncation needed grows as eta falls). Runs below it still get their own exact value.
@@ -96,13 +96,13 @@ def abc_window_lines(sweep, rows, pv) -> list[str]:
                           "transition": ref.abc_mode_transition}[name](**params)
         return refs[name]
 
-    for key, grp in _groups(rows, sweep.grid, {ETA}).items():
+    for key, grp in group_rows(rows, sweep.grid, {ETA}).items():
         grp = sorted(grp, key=lambda r: v / r[ETA])
         rm = np.array([v / r[ETA] for r in grp])
         g = np.array([r["measured"] for r in grp])
         if rm.size < 2:
             continue
-        lines.append(f"{_label(key)} (Rm {rm.min():g}-{rm.max():g}, {rm.size} runs):")
+        lines.append(f"{group_label(key)} (Rm {rm.min():g}-{rm.max():g}, {rm.size} runs):")
         for name, rising, span in (("onset", True, (10.0, 30.0)), ("close", False, (22.0, 40.0))):
             if rm.min() > span[1] or rm.max() < span[0]:
                 continue
@@ -144,7 +144,7 @@ def plot_rates(sweep, rows, pv, out: Path) -> Path | None:
 
     etas = [float(e) for e in sweep.grid[ETA]]
     curve = reference_curve(pv, min(etas), max(etas), Path(out) / "reference_curve.csv")
-    groups = _groups(rows, sweep.grid, {ETA})
+    groups = group_rows(rows, sweep.grid, {ETA})
     abc = pv.flow == "abc"
     with_omega = abc and any("omega" in r for r in rows)
     log = max(etas) / min(etas) > 10.0
@@ -173,10 +173,10 @@ def plot_rates(sweep, rows, pv, out: Path) -> Path | None:
         for k, ax in enumerate(axes):
             if abc and k == 1:
                 ax.errorbar(x, [r.get("omega", np.nan) for r in grp], fmt="o", ms=4, capsize=2,
-                            label=_label(key))
+                            label=group_label(key))
             else:
                 ax.errorbar(x, g, yerr=np.where(np.isfinite(err), err, 0.0), fmt="o", ms=4,
-                            capsize=2, label=_label(key))
+                            capsize=2, label=group_label(key))
     for k, ax in enumerate(axes):
         if not (abc and k == 1):
             ax.axhline(0.0, color="0.6", lw=0.7)

@@ -29,8 +29,8 @@ from pathlib import Path
 
 import numpy as np
 
-N_SIDE = "InitialConditions:n_side"
-ETA = "MHD:resistive_eta"
+from . import rate_curves
+from .sweep_rows import ETA, N_SIDE, group_label, group_rows
 
 
 def critical_eta(etas, gammas) -> float:
@@ -52,13 +52,7 @@ def _window(scene):
 
 def _reference(scene):
     """(gamma, omega) of the exact eigenvalue for the scene's prescribed flow."""
-    from . import reference as ref
-
-    pv = scene["PrescribedVelocity"]
-    eta = scene["MHD"].resistive_eta
-    if pv.flow == "roberts":
-        return ref.roberts_growth_rate(eta, v0=pv.v0, w0=pv.w0, k0=pv.k0), 0.0
-    return ref.abc_growth_rate_and_frequency(eta, A=pv.A, B=pv.B, C=pv.C)
+    return rate_curves.exact_rate(scene["PrescribedVelocity"], scene["MHD"].resistive_eta)
 
 
 def measure(out: Path, scene, error: str) -> dict:
@@ -175,20 +169,6 @@ def loglog_slope(x, y) -> tuple[float, float]:
     return float(b), float(math.sqrt(cov[0, 0]))
 
 
-def _groups(rows, grid, drop):
-    """Rows grouped by the grid values other than the keys in ``drop``."""
-    keys = [k for k in grid if k not in drop]
-    groups: dict[tuple, list] = {}
-    for r in rows:
-        groups.setdefault(tuple((k, r[k]) for k in keys), []).append(r)
-    return groups
-
-
-def _label(key) -> str:
-    return ", ".join(f"{k.split(':')[-1]} = {v:g}" if isinstance(v, (int, float))
-                     else f"{k.split(':')[-1]} = {v}" for k, v in key) or "all runs"
-
-
 def write_report(sweep, rows) -> Path:
     out = sweep.report
     out.mkdir(parents=True, exist_ok=True)
@@ -225,11 +205,11 @@ def write_report(sweep, rows) -> Path:
         return out / "report.md"
     if N_SIDE in sweep.grid:
         lines += ["", "## Convergence with resolution", ""]
-        for key, grp in _groups(rows, sweep.grid, {N_SIDE}).items():
+        for key, grp in group_rows(rows, sweep.grid, {N_SIDE}).items():
             ok = [r for r in grp if r["error_abs"] > 0]
             if len(ok) >= 2:
                 b, e = loglog_slope([r["particles"] for r in ok], [r["error_abs"] for r in ok])
-                lines.append(f"- {_label(key)}: |error| ~ N^{b:.2f}"
+                lines.append(f"- {group_label(key)}: |error| ~ N^{b:.2f}"
                              + (f" +/- {e:.2f}" if e == e else "") +
                              f" over {min(r[N_SIDE] for r in ok)}^3-{max(r[N_SIDE] for r in ok)}^3")
     lines += ["", "## Cost of an error level", ""]
@@ -248,10 +228,10 @@ def write_report(sweep, rows) -> Path:
         ec = roberts_critical_eta()
         lines += ["", "## Critical eta (Roberts flow I)", ""]
         crit = []
-        for key, grp in _groups(rows, sweep.grid, {ETA}).items():
+        for key, grp in group_rows(rows, sweep.grid, {ETA}).items():
             if len(grp) >= 2:
                 e = critical_eta([r[ETA] for r in grp], [r["measured"] for r in grp])
-                lines.append(f"- {_label(key)}: eta_crit = {e:.4f} (Rm_crit = {1 / e:.3f}); "
+                lines.append(f"- {group_label(key)}: eta_crit = {e:.4f} (Rm_crit = {1 / e:.3f}); "
                              f"exact {ec:.4f} ({100 * (e / ec - 1):+.1f} %)")
                 if e == e:
                     crit.append((dict(key), grp[0]["particles"], 1.0 / e))
@@ -266,7 +246,6 @@ def _rate_figures(sweep, rows, out: Path) -> list[str]:
     """The paper's Fig. 2 / 9 (rates against eta or Rm) and Fig. 3 (B_rms against time)
     for sweeps of a prescribed-flow scene; the ABC window lines for the text."""
     from ..config import load_scene
-    from . import rate_curves
 
     if sweep.error not in ("growth_rate", "growth_rate_and_frequency"):
         return []
@@ -310,7 +289,7 @@ def critical_rm_convergence(crit, rm_exact: float, out: Path) -> list[str]:
         rm = np.array([p[1] for p in pts])
         dev_exact = np.abs(rm / rm_exact - 1.0)
         dev_top = np.abs(rm[:-1] / rm[-1] - 1.0)
-        label = _label(rest)
+        label = group_label(rest)
         lines += [f"{label}; exact Rm_crit = {rm_exact:.4f}:", "",
                   "| N | Rm_crit | rel. deviation from exact | from the highest resolution |",
                   "|---|---|---|---|"]
@@ -350,9 +329,9 @@ def _plots(sweep, rows, out: Path) -> None:
     import matplotlib.pyplot as plt
 
     fig, ax = plt.subplots(figsize=(6.2, 4.4))
-    for key, grp in _groups(rows, sweep.grid, {N_SIDE}).items():
+    for key, grp in group_rows(rows, sweep.grid, {N_SIDE}).items():
         grp = sorted(grp, key=lambda r: r["wall_s"])
-        ax.loglog([r["wall_s"] for r in grp], [r["error_rel"] for r in grp], "o-", label=_label(key))
+        ax.loglog([r["wall_s"] for r in grp], [r["error_rel"] for r in grp], "o-", label=group_label(key))
         for r in grp:
             ax.annotate(f"{r['particles']}", (r["wall_s"], r["error_rel"]), fontsize=6,
                         textcoords="offset points", xytext=(3, 3))
@@ -368,10 +347,10 @@ def _plots(sweep, rows, out: Path) -> None:
     if N_SIDE not in sweep.grid:
         return
     fig, ax = plt.subplots(figsize=(6.2, 4.4))
-    for key, grp in _groups(rows, sweep.grid, {N_SIDE}).items():
+    for key, grp in group_rows(rows, sweep.grid, {N_SIDE}).items():
         grp = sorted(grp, key=lambda r: r["particles"])
         ax.loglog([r["particles"] for r in grp], [r["error_abs"] for r in grp], "o-",
-                  label=_label(key))
+                  label=group_label(key))
     n = np.array(sorted({r["particles"] for r in rows}), float)
     if n.size >= 2:
         e0 = max(r["error_abs"] for r in rows)
@@ -390,7 +369,7 @@ def sweep_status(sweep) -> list[str]:
     that holds it and the run's last progress line), started (interrupted; restarts from
     its last snapshot) or waiting."""
     from ..run_record import run_cost
-    from ..sweep import LOCK, _last_snapshot
+    from ..sweep import LOCK, last_restart_point
 
     lines = []
     for run in sweep.runs():
@@ -403,7 +382,7 @@ def sweep_status(sweep) -> list[str]:
         elif (out / "FAILED").exists():
             state = f"failed: {_stop_reason(out)}"
         elif (out / "run.log").exists():
-            snap = _last_snapshot(out)
+            snap = last_restart_point(out)
             state = f"interrupted (restarts from {snap.name})" if snap else "interrupted (no snapshot)"
         else:
             state = "waiting"

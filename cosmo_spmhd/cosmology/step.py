@@ -258,12 +258,11 @@ def comoving_step(sim) -> None:
             drift_dark_matter(sim, f.drift)
         st.time += st.dt
         st.step += 1
-        with timed("gravity"):
-            sim._gravity()
+        sim.gravity_pass()
         with timed("kick"):
             _gravity_kick(sim, f.kick_second)
-            sim._check_finite()
-            sim._choose_dt()
+            sim.check_finite()
+            sim.choose_dt()
         return
     s = sim.store
     hydro, mhd = sim.hydro, sim.mhd
@@ -283,9 +282,9 @@ def comoving_step(sim) -> None:
         drift_dark_matter(sim, f.drift)
     st.time += st.dt
     st.step += 1
-    predicted = sim._neighbours_and_density(predicted)
+    predicted = sim.neighbours_and_density(predicted)
     s = sim.store
-    output_due = sim._output_due()
+    output_due = sim.output_due()
     v_kicked, u_kicked = s.vel.copy(), s.u.copy()
     s.vel = predicted["vel"]
     s.u = predicted["u"]
@@ -298,8 +297,8 @@ def comoving_step(sim) -> None:
             y += f.drift_second * r
         hydro.kick(s, f.drift_second)
         _gravity_kick(sim, f.kick_second)
-        sim._check_finite()
-        sim._choose_dt()
+        sim.check_finite()
+        sim.choose_dt()
 
 
 def log_line(sim, wall: float, eta_s: float) -> str:

@@ -52,6 +52,8 @@ import h5py
 import numpy as np
 
 from ..particles import FieldSpec, ParticleStore
+from .attributes import (EXPONENT_ATTRS, FIELD_NAME, UNIT_KEYS, UNIT_ORDER, attr_value, bytes_attr,
+                         cgs_expression, cgs_factor, set_attrs, unwrap)
 
 __all__ = [
     "SnapshotHeader",
@@ -63,18 +65,6 @@ __all__ = [
     "finalize_snapshot",
     "UNIT_KEYS",
 ]
-
-# Our unit keys -> SWIFT attribute names in /Units (exactly these five).
-UNIT_KEYS = {
-    "U_M": "Unit mass in cgs (U_M)",
-    "U_L": "Unit length in cgs (U_L)",
-    "U_t": "Unit time in cgs (U_t)",
-    "U_I": "Unit current in cgs (U_I)",
-    "U_T": "Unit temperature in cgs (U_T)",
-}
-_UNIT_ORDER = ("U_M", "U_L", "U_t", "U_I", "U_T")
-_CGS_SYMBOLS = ("g", "cm", "s", "A", "K")
-_EXPONENT_ATTRS = tuple(f"{k} exponent" for k in _UNIT_ORDER)
 
 _N_PART_TYPES = 7  # SWIFT writes 7 particle types in the header arrays
 _GAS = 0
@@ -101,7 +91,6 @@ _H100_CGS = 1.0e7 / 3.0856775814913673e24
 _CONV_NOCOSMO = "Conversion factor to CGS (not including cosmological corrections)"
 _CONV_COSMO = "Conversion factor to physical CGS (including cosmological corrections)"
 _EXPRESSION = "Expression for physical CGS units"
-_FIELD_NAME = "Field name"
 _STATE = "Restart state"
 
 
@@ -136,7 +125,7 @@ class SnapshotHeader:
     run_name: str = ""
     code_name: str = "cosmo_spmhd"
     code_version: str = field(default_factory=_package_version)
-    units: dict = field(default_factory=lambda: {k: 1.0 for k in _UNIT_ORDER})
+    units: dict = field(default_factory=lambda: {k: 1.0 for k in UNIT_ORDER})
     parameters: dict = field(default_factory=dict)
     unused_parameters: dict = field(default_factory=dict)
     hydro_scheme: dict = field(default_factory=dict)
@@ -148,13 +137,13 @@ class SnapshotHeader:
         box = np.asarray(self.box_size, dtype="f8")
         if box.shape != (3,):
             raise ValueError(f"SnapshotHeader.box_size must have shape (3,), got {box.shape}")
-        missing = [k for k in _UNIT_ORDER if k not in self.units]
+        missing = [k for k in UNIT_ORDER if k not in self.units]
         unknown = [k for k in self.units if k not in UNIT_KEYS]
         if missing or unknown:
             raise ValueError(
-                f"SnapshotHeader.units needs exactly the keys {list(_UNIT_ORDER)}; "
+                f"SnapshotHeader.units needs exactly the keys {list(UNIT_ORDER)}; "
                 f"missing {missing}, unknown {unknown}")
-        for k in _UNIT_ORDER:
+        for k in UNIT_ORDER:
             if not float(self.units[k]) > 0.0:
                 raise ValueError(f"SnapshotHeader.units[{k!r}] = {self.units[k]!r} must be > 0")
         if self.cosmology is not None:
@@ -166,54 +155,6 @@ class SnapshotHeader:
 
 # --------------------------------------------------------------------------- helpers
 
-def _bytes(value: str) -> np.bytes_:
-    """Fixed-length ASCII string attribute value."""
-    if isinstance(value, bytes):
-        return np.bytes_(value)
-    return np.bytes_(str(value).encode("ascii", errors="replace"))
-
-
-def _attr_value(value):
-    """Shape a Python value into a SWIFT-style attribute value.
-
-    Strings -> fixed-length bytes; numbers -> length-1 arrays (f8 for floats, i8 for
-    ints, i4 for bools); sequences/arrays -> 1D arrays.
-    """
-    if isinstance(value, (str, bytes, np.bytes_, np.str_)):
-        return _bytes(value)
-    if isinstance(value, (bool, np.bool_)):
-        return np.array([int(value)], dtype="i4")
-    if isinstance(value, (int, np.integer)):
-        return np.array([value], dtype="i8")
-    if isinstance(value, (float, np.floating)):
-        return np.array([value], dtype="f8")
-    arr = np.asarray(value)
-    if arr.dtype.kind in "US":
-        raise TypeError(f"string arrays are not supported as attributes: {value!r}")
-    return np.atleast_1d(arr)
-
-
-def _set_attrs(obj, attrs: Mapping[str, Any]) -> None:
-    for name, value in attrs.items():
-        obj.attrs.create(name, _attr_value(value))
-
-
-def _unwrap(value):
-    """Attribute as read by h5py -> Python: bytes decoded, length-1 arrays unwrapped."""
-    if isinstance(value, (bytes, np.bytes_)):
-        return value.decode("utf-8", errors="replace")
-    if isinstance(value, np.ndarray):
-        if value.dtype.kind == "S":
-            out = [v.decode("utf-8", errors="replace") for v in value.ravel()]
-            return out[0] if len(out) == 1 else out
-        if value.shape == (1,):
-            return value[0].item()
-        return value
-    if isinstance(value, np.generic):
-        return value.item()
-    return value
-
-
 def _hydro_attr_name(key: str) -> str:
     if key in _HYDRO_KEYS:
         return _HYDRO_KEYS[key]
@@ -221,34 +162,6 @@ def _hydro_attr_name(key: str) -> str:
         return key  # already a SWIFT-style name
     words = key.split("_")
     return " ".join([words[0].capitalize()] + words[1:])
-
-
-def _cgs_factor(units: Mapping[str, float], exps) -> float:
-    f = 1.0
-    for k, e in zip(_UNIT_ORDER, exps):
-        if e != 0:
-            f *= float(units[k]) ** float(e)
-    return f
-
-
-def _fmt_exp(e: float) -> str:
-    e = float(e)
-    return str(int(e)) if e.is_integer() else repr(e)
-
-
-def _cgs_expression(exps, a_exp: float) -> str:
-    """SWIFT-style unit expression, e.g. ``a U_L [ cm ]`` or ``a^-2 U_M U_t^-2 U_I^-1 [ ... ]``."""
-    parts = []
-    if a_exp != 0:
-        parts.append("a" if a_exp == 1 else f"a^{_fmt_exp(a_exp)}")
-    cgs = []
-    for key, sym, e in zip(_UNIT_ORDER, _CGS_SYMBOLS, exps):
-        if e == 0:
-            continue
-        parts.append(key if e == 1 else f"{key}^{_fmt_exp(e)}")
-        cgs.append(sym if e == 1 else f"{sym}^{_fmt_exp(e)}")
-    left = " ".join(parts) if parts else "[ - ]"
-    return f"{left} [ {' '.join(cgs)} ]" if cgs else left
 
 
 def _disk_dtype(spec: FieldSpec) -> np.dtype:
@@ -261,19 +174,19 @@ def _dataset_attrs(spec: FieldSpec, header: SnapshotHeader) -> dict:
     exps = tuple(float(e) for e in spec.units)
     if len(exps) != 5:
         raise ValueError(f"field {spec.name!r}: units must have 5 exponents, got {spec.units!r}")
-    conv = _cgs_factor(header.units, exps)
-    attrs = {f"{k} exponent": np.array([e], dtype="f8") for k, e in zip(_UNIT_ORDER, exps)}
+    conv = cgs_factor(header.units, exps)
+    attrs = {f"{k} exponent": np.array([e], dtype="f8") for k, e in zip(UNIT_ORDER, exps)}
     attrs.update({
         "a-scale exponent": np.array([float(spec.a_exponent)], dtype="f8"),
         "h-scale exponent": np.array([0.0], dtype="f8"),
         "Value stored as physical": np.array([0], dtype="i4"),
         "Property can be converted to comoving": np.array([1], dtype="i4"),
-        "Description": _bytes(spec.description),
+        "Description": bytes_attr(spec.description),
         _CONV_NOCOSMO: np.array([conv], dtype="f8"),
         _CONV_COSMO: np.array([conv * float(header.scale_factor) ** float(spec.a_exponent)],
                               dtype="f8"),
-        _EXPRESSION: _bytes(_cgs_expression(exps, float(spec.a_exponent))),
-        _FIELD_NAME: _bytes(spec.name),
+        _EXPRESSION: bytes_attr(cgs_expression(exps, float(spec.a_exponent))),
+        FIELD_NAME: bytes_attr(spec.name),
         _STATE: np.array([int(bool(spec.state))], dtype="i4"),
     })
     return attrs
@@ -300,19 +213,19 @@ def _header_attrs(header: SnapshotHeader, n_total: Mapping[int, int]) -> dict:
         "ThisFile": np.array([0], dtype="i4"),
         "Flag_Entropy_ICs": np.zeros(_N_PART_TYPES, dtype="i4"),
         "CanHaveTypes": can_have,
-        "RunName": _bytes(header.run_name),
-        "OutputType": _bytes("FullVolume"),
+        "RunName": bytes_attr(header.run_name),
+        "OutputType": bytes_attr("FullVolume"),
         # The format identity yt's SWIFT frontend checks; the producer is named below and
         # in /Code (docs/swift_compatibility.md).
-        "Code": _bytes("SWIFT"),
-        "Producer": _bytes(f"{header.code_name} {header.code_version}"),
-        "Snapshot date": _bytes(_time.strftime("%H:%M:%S %Y-%m-%d %Z")),
+        "Code": bytes_attr("SWIFT"),
+        "Producer": bytes_attr(f"{header.code_name} {header.code_version}"),
+        "Snapshot date": bytes_attr(_time.strftime("%H:%M:%S %Y-%m-%d %Z")),
     }
     clash = sorted(set(header.extra) & set(attrs))
     if clash:
         raise ValueError(f"SnapshotHeader.extra keys {clash} clash with standard /Header attributes")
     for k, v in header.extra.items():
-        attrs[k] = _attr_value(v)
+        attrs[k] = attr_value(v)
     return attrs
 
 
@@ -332,7 +245,7 @@ def _cosmology_attrs(header: SnapshotHeader) -> dict:
             continue
         if isinstance(v, (int, np.integer)) and not isinstance(v, (bool, np.bool_)):
             v = float(v)  # SWIFT stores the cosmology as doubles
-        attrs[k] = _attr_value(v)
+        attrs[k] = attr_value(v)
     return attrs
 
 
@@ -431,12 +344,12 @@ class SnapshotWriter:
     # -- creation -------------------------------------------------------------------
     def _create(self, header: SnapshotHeader, specs: dict[int, list[FieldSpec]]) -> None:
         f = self._file
-        _set_attrs(f.create_group("Header"), _header_attrs(header, self.counts))
+        set_attrs(f.create_group("Header"), _header_attrs(header, self.counts))
         units = {UNIT_KEYS[k]: np.array([float(header.units[k])], dtype="f8")
-                 for k in _UNIT_ORDER}
-        _set_attrs(f.create_group("Units"), units)
-        _set_attrs(f.create_group("InternalCodeUnits"), units)
-        _set_attrs(f.create_group("Code"), {
+                 for k in UNIT_ORDER}
+        set_attrs(f.create_group("Units"), units)
+        set_attrs(f.create_group("InternalCodeUnits"), units)
+        set_attrs(f.create_group("Code"), {
             "Code": "SWIFT",  # format identity checked by swiftsimio.validate_file
             "Code name": header.code_name,
             "Code Version": header.code_version,
@@ -446,18 +359,18 @@ class SnapshotWriter:
         })
         hydro = {_hydro_attr_name(k): v for k, v in header.hydro_scheme.items()}
         hydro.setdefault("Dimension", np.array([header.dimension], dtype="i4"))
-        _set_attrs(f.create_group("HydroScheme"), hydro)
-        _set_attrs(f.create_group("Parameters"),
-                   {k: _bytes(v) for k, v in _parameters(header).items()})
-        _set_attrs(f.create_group("UnusedParameters"),
-                   {k: _bytes(v) for k, v in header.unused_parameters.items()})
+        set_attrs(f.create_group("HydroScheme"), hydro)
+        set_attrs(f.create_group("Parameters"),
+                   {k: bytes_attr(v) for k, v in _parameters(header).items()})
+        set_attrs(f.create_group("UnusedParameters"),
+                   {k: bytes_attr(v) for k, v in header.unused_parameters.items()})
         if header.cosmology is not None:
-            _set_attrs(f.create_group("Cosmology"), _cosmology_attrs(header))
+            set_attrs(f.create_group("Cosmology"), _cosmology_attrs(header))
         # Groups yt's SWIFT frontend reads (docs/swift_compatibility.md).
-        _set_attrs(f.create_group("Policy"), {
+        set_attrs(f.create_group("Policy"), {
             "cosmological integration": np.array([int(header.cosmology is not None)], dtype="i4"),
         })
-        _set_attrs(f.create_group("RuntimePars"), {
+        set_attrs(f.create_group("RuntimePars"), {
             "PeriodicBoundariesOn": np.array([1], dtype="i4"),  # every box here is periodic
         })
         f.create_group("SubgridScheme")  # no subgrid physics: empty
@@ -467,7 +380,7 @@ class SnapshotWriter:
             for s in specs_t:
                 shape = (n,) if s.components == 1 else (n, s.components)
                 d = group.create_dataset(s.snapshot_name, shape=shape, dtype=_disk_dtype(s))
-                _set_attrs(d, _dataset_attrs(s, header))
+                set_attrs(d, _dataset_attrs(s, header))
 
     # -- MPI hand-over ---------------------------------------------------------------
     @classmethod
@@ -487,10 +400,10 @@ class SnapshotWriter:
             self.counts[t] = int(num[t])
             self._datasets[t], self._state[t], self._written[t] = {}, {}, {}
             for dname, d in self._file[f"PartType{t}"].items():
-                if _FIELD_NAME in d.attrs:
-                    name = _unwrap(d.attrs[_FIELD_NAME])
+                if FIELD_NAME in d.attrs:
+                    name = unwrap(d.attrs[FIELD_NAME])
                     self._datasets[t][name] = dname
-                    self._state[t][name] = bool(_unwrap(d.attrs.get(_STATE, np.array([0]))))
+                    self._state[t][name] = bool(unwrap(d.attrs.get(_STATE, np.array([0]))))
                     self._written[t][name] = 0
         self._track = False
         return self
@@ -711,7 +624,7 @@ class Snapshot:
                 continue
             dname = self.dataset_name(s.name)
             attrs = self.attributes[dname]
-            file_exps = tuple(float(attrs[a]) for a in _EXPONENT_ATTRS)
+            file_exps = tuple(float(attrs[a]) for a in EXPONENT_ATTRS)
             if file_exps != tuple(float(e) for e in s.units) or \
                     float(attrs["a-scale exponent"]) != float(s.a_exponent):
                 raise ValueError(
@@ -728,7 +641,7 @@ class Snapshot:
     def dataset_name(self, name: str) -> str:
         """Dataset name holding store field ``name``."""
         for dname, attrs in self.attributes.items():
-            if attrs.get(_FIELD_NAME) == name:
+            if attrs.get(FIELD_NAME) == name:
                 return dname
         raise KeyError(f"no dataset for field {name!r} in {self.path!r}")
 
@@ -736,7 +649,7 @@ class Snapshot:
 def _group_attrs(f: h5py.File, name: str) -> dict | None:
     if name not in f:
         return None
-    return {k: _unwrap(v) for k, v in f[name].attrs.items()}
+    return {k: unwrap(v) for k, v in f[name].attrs.items()}
 
 
 def snapshot_particle_count(path, part_type: int = _GAS) -> int:
@@ -798,16 +711,16 @@ def read_snapshot(path, rows: slice | None = None, part_type: int = _GAS, *,
             for dname, d in f[gname].items():
                 if not isinstance(d, h5py.Dataset):
                     continue
-                lacking = [a for a in _EXPONENT_ATTRS if a not in d.attrs]
+                lacking = [a for a in EXPONENT_ATTRS if a not in d.attrs]
                 if lacking:
                     raise ValueError(f"snapshot {path!r}: dataset /{gname}/{dname} lacks unit "
                                      f"attribute(s) {lacking}")
-                attrs = {k: _unwrap(v) for k, v in d.attrs.items()}
+                attrs = {k: unwrap(v) for k, v in d.attrs.items()}
                 data = d[...] if rows is None else d[rows]
                 by_name[dname] = data
                 attributes[dname] = attrs
-                if _FIELD_NAME in attrs:
-                    fname = attrs[_FIELD_NAME]
+                if FIELD_NAME in attrs:
+                    fname = attrs[FIELD_NAME]
                     if fname in fields:
                         raise ValueError(f"snapshot {path!r}: field name {fname!r} on two datasets")
                     fields[fname] = data

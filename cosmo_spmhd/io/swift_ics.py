@@ -45,7 +45,7 @@ from ..hydro.fields import SPHENIX_FIELDS
 from ..mhd.fields import DIRECT_INDUCTION_FIELDS
 from ..particles import DARK_MATTER_FIELDS, GAS_CORE_FIELDS
 # "Field name": our own attribute, on every dataset this code writes
-from .snapshot import _EXPONENT_ATTRS, _FIELD_NAME, _cgs_factor as _cgs
+from .attributes import EXPONENT_ATTRS, FIELD_NAME, cgs_factor
 
 __all__ = ["ICTarget", "read_foreign_group", "is_native_file", "box_of", "GAS_DATASETS",
            "DARK_MATTER_DATASETS", "DEFAULT_ETA"]
@@ -103,7 +103,7 @@ def is_native_file(f: h5py.File) -> bool:
         g = f.get(f"PartType{t}")
         if isinstance(g, h5py.Group):
             for d in g.values():
-                if isinstance(d, h5py.Dataset) and _FIELD_NAME in d.attrs:
+                if isinstance(d, h5py.Dataset) and FIELD_NAME in d.attrs:
                     return True
     return False
 
@@ -148,7 +148,7 @@ def read_foreign_group(f: h5py.File, path: str, part_type: int, rows: slice | No
         return out
     gname = f"/PartType{part_type}"
     to_units = target.units if target.units is not None else file_units
-    out.length_factor = _cgs(file_units, (0, 1, 0, 0, 0)) / _cgs(to_units, (0, 1, 0, 0, 0))
+    out.length_factor = cgs_factor(file_units, (0, 1, 0, 0, 0)) / cgs_factor(to_units, (0, 1, 0, 0, 0))
 
     n_files = _scalar(header.get("NumFilesPerSnapshot"), 1)
     if int(n_files) != 1:
@@ -195,7 +195,7 @@ def read_foreign_group(f: h5py.File, path: str, part_type: int, rows: slice | No
             out.fields[name] = np.asarray(data).astype(np.uint64)
             out.datasets[name] = f"{gname}/{dname}"
             continue
-        exps = tuple(float(_scalar(d.attrs[a])) for a in _EXPONENT_ATTRS)
+        exps = tuple(float(_scalar(d.attrs[a])) for a in EXPONENT_ATTRS)
         if exps != tuple(float(e) for e in spec.units):
             raise ValueError(f"{gname}/{dname} in {where} has unit exponents (U_M, U_L, U_t, "
                              f"U_I, U_T) = {exps}; field {name!r} needs {tuple(spec.units)}")
@@ -203,7 +203,7 @@ def read_foreign_group(f: h5py.File, path: str, part_type: int, rows: slice | No
         if h_exp != 0.0:
             raise ValueError(f"{gname}/{dname} in {where} has h-scale exponent {h_exp}: values "
                              f"with factors of little h are not supported (SWIFT ICs have none)")
-        factor = _cgs(file_units, exps) / _cgs(to_units, exps)
+        factor = cgs_factor(file_units, exps) / cgs_factor(to_units, exps)
         if a_file is not None:
             physical = bool(_scalar(d.attrs.get("Value stored as physical"), 0))
             e_file = 0.0 if physical else float(_scalar(d.attrs.get("a-scale exponent"), 0.0))
@@ -227,8 +227,8 @@ def read_foreign_group(f: h5py.File, path: str, part_type: int, rows: slice | No
         if not m > 0.0:
             raise ValueError(f"{gname}/Masses missing in {where} and /Header MassTable"
                              f"[{part_type}] = {m!r}; {_allowed(part_type)}")
-        out.fields["mass"] = np.full(n_rows, m * _cgs(file_units, (1, 0, 0, 0, 0))
-                                     / _cgs(to_units, (1, 0, 0, 0, 0)))
+        out.fields["mass"] = np.full(n_rows, m * cgs_factor(file_units, (1, 0, 0, 0, 0))
+                                     / cgs_factor(to_units, (1, 0, 0, 0, 0)))
         out.datasets["mass"] = f"/Header MassTable[{part_type}]"
     if "ids" not in out.fields:
         first = 1

@@ -212,17 +212,11 @@ def test_a_scene_without_dark_matter_reads_no_part_type_1(tmp_path):
 
 
 def test_a_kinematic_scene_never_imports_gravity():
-    code = ("import sys; from cosmo_spmhd.config import load_scene; "
-            "from cosmo_spmhd.engine import Simulation; import tempfile; "
-            "s = load_scene('runs/roberts_flow/roberts_beltrami.toml', ["
-            "'InitialConditions:n_side=6', 'InitialConditions:particle_load=\"lattice\"']); "
-            "Simulation(s, tempfile.mkdtemp(), log=lambda *a: None); "
-            "print(sorted(m for m in sys.modules if m.startswith('cosmo_spmhd.gravity')))")
-    env = dict(os.environ, PYTHONPATH=os.pathsep.join([str(ROOT), os.environ.get("PYTHONPATH", "")]))
-    out = subprocess.run([sys.executable, "-c", code], cwd=ROOT, env=env, capture_output=True,
-                         text=True, timeout=120)
-    assert out.returncode == 0, out.stderr
-    assert out.stdout.strip().splitlines()[-1] == "[]"
+    from tests.unit.test_layout import modules_imported_by_a_run
+
+    assert modules_imported_by_a_run(
+        ["InitialConditions:n_side=6", 'InitialConditions:particle_load="lattice"'],
+        "cosmo_spmhd.gravity", run=False) == []
 
 
 GAS_DM = (ROOT / "runs/gravity/gas_dark_matter_box.toml").read_text()

@@ -49,7 +49,7 @@ def main(argv: list[str]) -> int:
     sim.run()
     # The snapshot holds u = p / a: compare the stores in the same form.
     a = float(np.exp(sim.state.time))
-    stores = sim.cosmology.peculiar_stores(sim._stores(), a)
+    stores = sim.cosmology.peculiar_stores(sim.stores(), a)
     gas = _worst(comm, stores[0], read_snapshot(ref_path), GAS_FIELDS)
     dm = _worst(comm, stores[DARK_MATTER], read_snapshot(ref_path, part_type=DARK_MATTER), DM_FIELDS)
     result = dict(ranks=comm.size, steps=sim.state.step, a=a, gas_max_rel_diff=gas,

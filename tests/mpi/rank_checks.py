@@ -238,9 +238,9 @@ def check_regrow(scene_path: str, out: str) -> None:
     def regrown(c, where):
         sim = Simulation(scene, where, comm=c, log=lambda *a: None)
         sim.store.h /= 3.0
-        sim._rebuild()
+        sim.rebuild()
         builds = sim.state.list_builds
-        sim._density()
+        sim.density_pass()
         return sim, sim.state.list_builds - builds
 
     sim, redone = regrown(comm, Path(out) / f"ranks{comm.size}")
@@ -268,7 +268,7 @@ def check_fail(out: str) -> None:
         if comm.rank == 1:
             def broken(*args, **kwargs):
                 raise RuntimeError("deliberate failure in the density pass of rank 1")
-            sim._density = broken  # rank 0 meanwhile waits in the density pass's reduction
+            sim.density_pass = broken  # rank 0 meanwhile waits in the density pass's reduction
         sim.run()
 
 
@@ -287,7 +287,7 @@ def check_gravity(scene_path: str, out: str, ref_snapshot: str) -> None:
     worst = {}
     ids_ok = True
     counts = {}
-    for part_type, store in sim._stores().items():
+    for part_type, store in sim.stores().items():
         counts[part_type] = comm.sum(store.n)
         ref = read_snapshot(ref_snapshot, part_type=part_type)
         order = np.argsort(ref.fields["ids"])

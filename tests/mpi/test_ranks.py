@@ -209,3 +209,19 @@ def test_a_failing_rank_ends_the_run_with_its_message(tmp_path):
     assert "deliberate failure in the density pass of rank 1" in proc.stdout + proc.stderr
     assert "[rank 1/2]" in proc.stdout + proc.stderr
     assert wall < 60, f"took {wall:.0f} s: a hang cut short by the abort?"
+
+
+@pytest.fixture(scope="module")
+def abc_eigenmode(tmp_path_factory):
+    return _reference(tmp_path_factory, "abc_eigenmode", flow="abc", field="abc_eigenmode",
+                      n=12, t_end=0.5, snap_dt=0.25)
+
+
+def test_two_ranks_seed_the_same_eigenmode(abc_eigenmode):
+    """The exact-eigenmode seed comes from an iterative eigensolver in every process: the
+    ranks must sample one and the same mode (it is computed with a fixed start vector and
+    phase, and broadcast), so the run is the serial one bit for bit."""
+    scene, ref = abc_eigenmode
+    proc, v, _ = _launch(2, "compare", str(scene), str(scene.parent / "two"), str(ref))
+    _ok(proc, v)
+    assert v["bitwise"] and v["files_identical"] and v["statistics_identical"], v["diffs"]

@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 from cosmo_spmhd.analysis.initial_value import abc_continuation, particle_fourier_coefficients
-from cosmo_spmhd.analysis.reference import SQRT3, _abc_lattice
+from cosmo_spmhd.reference_solver import SQRT3, abc_lattice
 from ics.lattice import cubic_lattice
 
 L = 2.0 * math.pi
@@ -29,7 +29,7 @@ def _field(p):
 
 def test_projection_of_a_lattice_field_recovers_its_fourier_coefficients():
     pos, vol = _lattice_points(12)
-    lattice = _abc_lattice(4, "sphere")
+    lattice = abc_lattice(4, "sphere")
     bk = particle_fourier_coefficients(pos, _field(pos), vol, lattice, L)
     want = np.zeros_like(bk)
     idx = {tuple(k): i for i, k in enumerate(lattice)}

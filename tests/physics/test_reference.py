@@ -1,4 +1,5 @@
-"""Tests of the spectral kinematic-dynamo reference (cosmo_spmhd.analysis.reference).
+"""Tests of the spectral kinematic-dynamo reference (cosmo_spmhd.reference_solver, through
+cosmo_spmhd.analysis.reference, which re-exports it and adds the command line).
 
 Fast tests (the default selection) take ~30-60 s in total on one core; the
 ``slow`` ones tighten the truncation and locate the second ABC window.
@@ -53,7 +54,7 @@ def _check_operator(mat, kint, kphys, vfunc, eta, ngrid, dims, seed=1):
     rng = np.random.default_rng(seed)
     n = kint.shape[0]
     x = rng.normal(size=2 * n) + 1j * rng.normal(size=2 * n)
-    e1, e2 = ref._solenoidal_basis(kphys)
+    e1, e2 = ref.solenoidal_basis(kphys)
     bvec = x[0::2, None] * e1 + x[1::2, None] * e2        # solenoidal field
     rhs = _pseudospectral_rhs(kint, kphys, bvec, vfunc, eta, ngrid, dims)
     # the induction term is a curl: nothing along k (div B stays 0) ...
@@ -81,7 +82,7 @@ def test_roberts_operator_matches_pseudospectral_evaluation():
     m, n = [a.ravel() for a in np.meshgrid(r, r, indexing="ij")]
     kint = np.stack([m, n, np.zeros_like(m)], axis=1)
     kphys = np.stack([m, n, np.full(m.size, kz)], axis=1).astype(float)
-    _check_operator(mat, kint, kphys, ref._roberts_velocity(1.0, math.sqrt(2)),
+    _check_operator(mat, kint, kphys, ref.roberts_velocity(1.0, math.sqrt(2)),
                     eta, ngrid=2 * nmax + 4, dims=2)
 
 
@@ -156,14 +157,14 @@ def test_roberts_no_spurious_modes():
     full = ref.roberts_operator(eta, kz=1, nmax=nmax)
     nk = (2 * nmax + 1) ** 2
     assert full.shape == (2 * nk, 2 * nk)
-    ev = ref._dense_eigenvalues(full)
+    ev = ref.dense_eigenvalues(full)
     assert np.min(np.abs(ev)) > 1e-2
     assert ev[0].real < 0
     r = np.arange(-nmax, nmax + 1)
     k2 = (r[:, None] ** 2 + r[None, :] ** 2 + 1.0).sum()
     assert abs(ev.sum().real + 2 * eta * k2) < 1e-8 * eta * k2
     # the parity split is exact: the blocks reproduce the full spectrum
-    blocks = np.concatenate([ref._dense_eigenvalues(
+    blocks = np.concatenate([ref.dense_eigenvalues(
         ref.roberts_operator(eta, kz=1, nmax=nmax, parity=p)) for p in (0, 1)])
     assert np.allclose(np.sort(blocks.real), np.sort(ev.real), atol=1e-10)
 
@@ -233,9 +234,9 @@ def test_abc_operator_matches_pseudospectral_evaluation():
     induction term keeps div B = 0."""
     nmax, eta = 4, 0.07
     mat = ref.abc_operator(eta, nmax=nmax, truncation="cube")
-    kint = ref._abc_lattice(nmax, "cube")
+    kint = ref.abc_lattice(nmax, "cube")
     _check_operator(mat, kint, kint.astype(float),
-                    ref._abc_velocity(*(3 * [1 / SQRT3])), eta,
+                    ref.abc_velocity(*(3 * [1 / SQRT3])), eta,
                     ngrid=2 * nmax + 4, dims=3)
 
 
@@ -245,9 +246,9 @@ def test_abc_beltrami_flow_is_exact_eigenmode():
     Dombre et al. (1986)."""
     eta = 0.05
     mat = ref.abc_operator(eta, nmax=3)
-    lat = ref._abc_lattice(3, "sphere")
-    q, vq = ref._fourier_coefficients(ref._abc_velocity(*(3 * [1 / SQRT3])))
-    e1, e2 = ref._solenoidal_basis(lat.astype(float))
+    lat = ref.abc_lattice(3, "sphere")
+    q, vq = ref.fourier_coefficients(ref.abc_velocity(*(3 * [1 / SQRT3])))
+    e1, e2 = ref.solenoidal_basis(lat.astype(float))
     x = np.zeros(2 * lat.shape[0], dtype=complex)
     for qq, vv in zip(q, vq):
         i = np.nonzero((lat == qq).all(axis=1))[0][0]
@@ -264,19 +265,19 @@ def test_abc_symmetry_reduction_reproduces_full_spectrum():
     with their degeneracies (1, 1, 2, 3, 3) reproduce the complete dense
     spectrum of the unreduced operator, and every reduced block is real."""
     nmax, eta = 5, 1 / 30.0
-    els = ref.flow_symmetries(ref._abc_velocity(*(3 * [1 / SQRT3])))
+    els = ref.flow_symmetries(ref.abc_velocity(*(3 * [1 / SQRT3])))
     assert len(els) == 24
-    lat = ref._abc_lattice(nmax, "sphere")
+    lat = ref.abc_lattice(nmax, "sphere")
     red = ref.SymmetryReduction(lat, els)
     assert sorted(d for d, _, _, _ in red.sectors) == [1, 1, 2, 3, 3]
     full = ref.abc_operator(eta, nmax=nmax)
-    evfull = ref._dense_eigenvalues(full)
+    evfull = ref.dense_eigenvalues(full)
     parts, dim = [], 0
     for isec, (d, _, _, real) in enumerate(red.sectors):
         m = red.reduce(full, isec)
         assert real and not np.iscomplexobj(m.data)
         dim += d * m.shape[0]
-        parts.append(np.repeat(ref._dense_eigenvalues(m), d))
+        parts.append(np.repeat(ref.dense_eigenvalues(m), d))
     assert dim == full.shape[0]
     evsec = np.concatenate(parts)
     for part in (lambda z: z.real, lambda z: z.imag):
@@ -362,8 +363,8 @@ def test_cli_tables():
     """python -m cosmo_spmhd.analysis.reference {roberts,abc} print tables."""
     out = io.StringIO()
     with contextlib.redirect_stdout(out):
-        ref._main(["roberts", "--eta", "0.1", "0.2"])
-        ref._main(["abc", "--rm", "20", "--nmax", "8"])
+        ref.main(["roberts", "--eta", "0.1", "0.2"])
+        ref.main(["abc", "--rm", "20", "--nmax", "8"])
     text = out.getvalue()
     assert "0.10048" in text and "-0.02295" in text
     assert "A2" in text

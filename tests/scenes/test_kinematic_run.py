@@ -86,6 +86,28 @@ def test_restart_continues_the_run(tmp_path):
     assert np.allclose(fa.fields["B_over_rho"][ia], fb.fields["B_over_rho"][ib], rtol=1e-9, atol=1e-20)
 
 
+def test_restart_sets_aside_a_per_rank_file_of_other_columns(tmp_path):
+    """statistics_ranks.txt written by an earlier version (other wall columns) does not stop
+    a restart: it is kept as .before_restart and a new file begins; statistics.txt, whose
+    columns are the same, is appended to."""
+    from cosmo_spmhd.io.statistics import StatisticsFile
+
+    out = tmp_path / "run"
+    Simulation(scene(t_end=0.5, snap_dt=0.5, n=8), out, log=lambda *a: None).run()
+    ranks = out / "statistics_ranks.txt"
+    old = read_statistics(ranks)
+    f = StatisticsFile(ranks, [("t", "U_t", "time"), ("step", "", "step"), ("wall_density", "s", "")])
+    f.write({"t": 0.0, "step": 0, "wall_density": 0.0})
+    f.close()
+    snap = sorted(out.glob("snapshot_*.hdf5"))[-1]
+    Simulation(scene(t_end=1.0, snap_dt=0.5, n=8), out, restart=str(snap), log=lambda *a: None).run()
+    assert read_statistics(out / "statistics_ranks.txt.before_restart").keys() == \
+        ["t", "step", "wall_density"]
+    new = read_statistics(ranks)
+    assert new.keys() == old.keys() and 0.5 < new["t"][0] < new["t"][-1] == pytest.approx(1.0)
+    assert read_statistics(out / "statistics.txt")["t"][0] == 0.0
+
+
 def test_super_stepped_diffusion_decays_like_the_explicit_run_in_an_eighth_of_the_steps(
         tmp_path):
     """eta = 10 without flow (12^3, k = 1 Beltrami field): the explicit step is held at the

@@ -265,7 +265,7 @@ def test_normalise_and_errors():
         make_magnetic_field("bogus", pos, m, m, None, None, None, L, B_rms_target=1.0)
     with pytest.raises(ValueError, match="periodic"):
         make_magnetic_field("beltrami", pos, m, m, None, None, None, L, k=1.5, B_rms_target=1.0)
-    with pytest.raises(ValueError, match="needs its mode"):
+    with pytest.raises(ValueError, match="needs the resistivity eta"):
         make_magnetic_field("abc_eigenmode", pos, m, m, None, None, None, L, B_rms_target=1.0)
     assert set(KINDS) == {"beltrami", "random_potential", "random_potential_no_bulk",
                           "random_field", "abc_eigenmode", "roberts_eigenmode", "none"}

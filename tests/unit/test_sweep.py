@@ -134,19 +134,19 @@ def test_a_stopped_run_continues_from_its_restart_file_when_it_is_the_latest(tmp
     its last snapshot: the next sweep call restarts from whichever is later."""
     import h5py
 
-    from cosmo_spmhd.sweep import _last_snapshot
+    from cosmo_spmhd.sweep import last_restart_point
 
     def write(name, step):
         with h5py.File(tmp_path / name, "w") as f:
             f.create_group("Header").attrs["Step"] = [step]
 
-    assert _last_snapshot(tmp_path) is None
+    assert last_restart_point(tmp_path) is None
     write("snapshot_0000.hdf5", 0)
     write("snapshot_0001.hdf5", 40)
     write("restart.hdf5", 57)
-    assert _last_snapshot(tmp_path).name == "restart.hdf5"
+    assert last_restart_point(tmp_path).name == "restart.hdf5"
     write("snapshot_0002.hdf5", 80)  # a snapshot written after that restart file
-    assert _last_snapshot(tmp_path).name == "snapshot_0002.hdf5"
+    assert last_restart_point(tmp_path).name == "snapshot_0002.hdf5"
 
 
 def test_sweep_progress_counts_runs_and_estimates_the_time_left(tmp_path):
