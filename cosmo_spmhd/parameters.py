@@ -357,7 +357,8 @@ RESTARTS = Section(
     [
         P("max_run_time", float, 0.0,
           "Wall-clock limit of one invocation, in hours (SWIFT's key and unit): the run writes a restart file "
-          "and stops when the next step could pass it; 0: no limit.", min=0.0),
+          "and stops when the next step could pass it (margin: twice the longest step or write so far plus 2 % "
+          "of the limit); 0: no limit.", min=0.0),
         P("delta_hours", float, 0.0,
           "Ours (SWIFT writes restart files every delta_hours by default): wall-clock hours between restart "
           "files written between snapshots; 0: only at a stop.", min=0.0),

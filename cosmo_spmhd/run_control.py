@@ -7,7 +7,8 @@ output is ever cut in half by the signal itself. A second SIGINT interrupts at o
 (the first one has restored Python's default handler).
 
 ``Restarts:max_run_time`` stops a run before a step could take it past the limit: the
-margin is twice the longest step or output write seen so far. ``Restarts:delta_hours``
+margin is twice the longest step or output write seen so far plus 2 % of the limit, since
+on a shared machine one step can take longer than any before it. ``Restarts:delta_hours``
 asks for a restart file at that wall-clock interval between snapshots.
 
 No MPI here: every rank polls its own flags and the engine combines the answers with a
@@ -30,6 +31,7 @@ CONTINUE, WRITE_RESTART, STOP_TIME_LIMIT, STOP_SIGNAL = 0, 1, 2, 3
 STOP_REASONS = {STOP_TIME_LIMIT: "Restarts:max_run_time reached",
                 STOP_SIGNAL: "signal received"}
 _CAUGHT = (signal.SIGTERM, signal.SIGINT)
+_SLACK = 0.02  # fraction of Restarts:max_run_time kept free beyond the step-based margin
 
 
 class RunControl:
@@ -58,7 +60,8 @@ class RunControl:
         if self.signal_name:
             return STOP_SIGNAL
         now = time.perf_counter()
-        if self.limit is not None and now - self.wall_start + 2.0 * self._longest >= self.limit:
+        if self.limit is not None and \
+                now - self.wall_start + 2.0 * self._longest + _SLACK * self.limit >= self.limit:
             return STOP_TIME_LIMIT
         if self.every is not None and now - self._last_restart >= self.every:
             return WRITE_RESTART
