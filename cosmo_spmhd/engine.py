@@ -44,6 +44,7 @@ from .mhd.scheme import DirectInduction
 from .neighbours import GridChoice, build_pair_list, spatial_order
 from .parallel.comm import SerialComm, world
 from .parallel.domain import SlabDomain
+from .run_control import STOP_REASONS, STOP_SIGNAL, WRITE_RESTART, RunControl
 from .particles import DARK_MATTER, DARK_MATTER_FIELDS, GAS, ParticleStore
 from .summary import GlobalSummary, dark_matter_summary, rank_statistics_columns, \
     rank_statistics_row, statistics_columns
@@ -151,8 +152,6 @@ class Simulation:
             self.output_dir = Path(output_dir)
             _check_writable(self.output_dir, self.comm.rank)
             self.progress_every = progress_every
-            from .run_control import RunControl
-
             self.control = RunControl.from_scene(scene)
             scheme = scene["Scheme"]
             kinematic = (scheme.hydro, scheme.velocity) == ("none", "prescribed")
@@ -897,8 +896,6 @@ class Simulation:
     def _stop_requested(self) -> bool:
         """Between steps: a restart file if a signal, the wall-clock limit or the restart
         interval asks for one (decided over all ranks at once); True if the run must stop."""
-        from .run_control import STOP_REASONS, STOP_SIGNAL, WRITE_RESTART
-
         code = self.comm.max(self.control.poll())
         if code < WRITE_RESTART:
             return False

@@ -31,7 +31,7 @@ HERE = Path(__file__).parent
 SPLIT = ["MHD:diffusion_integrator=rkl2", "MHD:cleaning_integrator=substeps"]
 
 
-def brute_force(pos, h, gamma, box, kid):
+def brute_force(pos, h, gamma, box):
     """Pairs (i, j), i != j, with r_ij < max(H_i, H_j) (minimum image), their separations
     and the volume-weighted kernel sums of the second-moment matrices."""
     H = gamma * h
@@ -65,7 +65,7 @@ def check(sim, view, pairs, rows):
     n = s.n
     box = sim.box
     pos, h = view.pos[:n], view.h[:n]
-    ij, d, r = brute_force(pos, h, sim.kernel.gamma, box, sim.kernel.kid)
+    ij, d, r = brute_force(pos, h, sim.kernel.gamma, box)
     row = np.repeat(np.arange(pairs.n_rows, dtype=np.int64), pairs.counts())
     col = pairs.nbr.astype(np.int64)
     listed = np.minimum(row, col) * n + np.maximum(row, col)
