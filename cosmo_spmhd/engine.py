@@ -172,11 +172,6 @@ class Simulation:
             # one global step.
             self.bins = None
             if (evolved or gravity_only) and scene["TimeBins"].scheme == "bins":
-                if self.comm.size > 1 and restart is not None:
-                    raise NotImplementedError(
-                        f"TimeBins:scheme = 'bins': a restart on {self.comm.size} ranks (the pair list "
-                        "of the file's last build is rebuilt on one rank only in this version; "
-                        "docs/time_bins.md section 11); restart it on one rank")
                 from .time_bins import TimeLine
 
                 self.bins = TimeLine(max_delta=scene["TimeBins"].neighbour_max_delta_bin)
@@ -409,9 +404,12 @@ class Simulation:
                                       f"field {f!r} (allowed files: snapshots of this code)")
         return self._distribute(store)
 
-    def _read_dark_matter(self, path, needed, where: str, restart: bool = False) -> None:
+    def _read_dark_matter(self, path, needed, where: str, restart: bool = False,
+                          edges=None) -> None:
         """This rank's block of the file's dark matter (/PartType1) into ``self.dm``, sent to
-        the slabs; only a scene with gravity reads it. ``needed``: fields the file must hold."""
+        the slabs; only a scene with gravity reads it. ``needed``: fields the file must hold.
+        ``edges``: without gas, the slab edges the file recorded (a time-bin restart), taken
+        instead of a balance when they are of this rank count."""
         from .io.snapshot import read_snapshot, snapshot_particle_count
 
         if self.scene["Scheme"].gravity != "pm":
@@ -434,7 +432,7 @@ class Simulation:
             dm.arrays[f][...] = snap.fields[f]
         if restart:
             self._restore_momenta(dm, snap, DARK_MATTER)
-        if not self.has_gas:
+        if not self.has_gas and not self.domain.restore_slabs(edges):
             self.domain.balance(dm)  # else the gas sets the slabs
         self.dm, _ = self.domain.migrate(dm, rebalance=False)
 
@@ -604,15 +602,26 @@ class Simulation:
 
     @timed_pass("neighbours")
     def restore_pair_list(self) -> None:
-        """The pair list of a time-bin restart: built from the positions and smoothing lengths
-        of the uninterrupted run's last build (one rank, the store in the file's order), so
-        that every later pass sums in the same order. A list built from the restart's own
+        """The pair list of a time-bin restart: the uninterrupted run's last build again, from
+        the positions and smoothing lengths it was built from (``pos_build``, ``h_build``),
+        so that every later pass sums in the same order. A list built from the restart's own
         positions would hold the same pairs in another order wherever a particle has changed
-        cell since, and the run would part from the uninterrupted one by round-off."""
-        s = self.store
+        cell since, and the run would part from the uninterrupted one by round-off.
+
+        On several ranks the store already holds what the build's migration left there
+        (``_place_at_last_build``); the ghost layer is selected as that build selected it,
+        by the build's positions and radii, and the list is built over owned particles and
+        ghosts from their build coordinates, as ``rebuild`` built it from the then current
+        ones."""
+        s, d = self.store, self.domain
         gamma = self.kernel.gamma
-        self.pairs = build_pair_list(s.pos_build, gamma * s.h_build, self.box, self.skin,
-                                     n_rows=s.n, ids=s.ids, grid=self._grid_choice(s.h_build))
+        with self.timers("ghosts"):
+            d.select_ghosts(s, (1.0 + self.skin) * gamma * s.h_build, x=s.pos_build[:, 0])
+            d.refresh(s, ("pos_build", "h_build"))
+        self.pairs = build_pair_list(d.extend("pos_build", s.pos_build),
+                                     gamma * d.extend("h_build", s.h_build), self.box, self.skin,
+                                     n_rows=s.n, ids=d.extend("ids", s.ids),
+                                     grid=self._grid_choice(s.h_build))
 
     def _grid_choice(self, h: np.ndarray | None = None) -> GridChoice:
         """The cell grid of a build from the owned particles of all ranks, exactly: the
@@ -1258,6 +1267,9 @@ class Simulation:
             header.extra["RunVariable"] = st.time  # ln a, exactly, for a restart
         if self.bins is not None:
             header.extra.update(self.bins.header_fields())
+            # The slabs of the last pair-list build: a restart on as many ranks puts every
+            # particle back on the rank that owned it (``_place_at_last_build``).
+            header.extra["DomainSlabEdges"] = np.asarray(self.domain.slabs.edges, dtype=np.float64)
         t0 = time.perf_counter()
         try:
             write_snapshot(path, stores, header, comm=self.comm)
@@ -1297,6 +1309,23 @@ class Simulation:
             store.arrays["vel"][...] = snap.fields[CANONICAL_MOMENTA.name]
             self._exact_momenta.add(part_type)
 
+    def _place_at_last_build(self, store: ParticleStore, edges) -> ParticleStore:
+        """The gas of a time-bin restart on the ranks that held it when the file was written.
+
+        The gas migrates at pair-list builds only, by its positions then, which are
+        ``pos_build``, onto the slabs of that build, which the file records (``edges``). So
+        the slab of ``pos_build`` is the rank that wrote a particle, and the file holds each
+        rank's rows in its store order, one rank after the other: every rank gets its rows
+        back in that order (``SlabDomain.migrate``). A file of another rank count (or
+        without edges) is balanced afresh on the build positions; any such placement holds
+        a valid list, whose ghosts ``restore_pair_list`` selects by the same positions."""
+        d = self.domain
+        x = store.pos_build[:, 0]
+        if not d.restore_slabs(edges):
+            d.balance(store, x=x)
+        store, _ = d.migrate(store, rebalance=False, x=x)
+        return store
+
     def _read_restart(self, path: str):
         from .io.snapshot import read_snapshot, snapshot_particle_count
 
@@ -1314,12 +1343,14 @@ class Simulation:
                                           f"{spec.snapshot_name!r}")
                 store.arrays[spec.name][...] = snap.fields[spec.name]
             self._restore_momenta(store, snap, GAS)
-            store = self._distribute(store)
-        self._read_dark_matter(path, [s.name for s in self._dark_matter_specs() if s.state],
-                               f"restart file {path}", restart=True)
+            store = self._distribute(store) if self.bins is None else \
+                self._place_at_last_build(store, snap.header.get("DomainSlabEdges"))
         if store is None:
             snap = read_snapshot(path, rows=slice(0, 0), part_type=DARK_MATTER)
         hd = snap.header
+        self._read_dark_matter(path, [s.name for s in self._dark_matter_specs() if s.state],
+                               f"restart file {path}", restart=True,
+                               edges=hd.get("DomainSlabEdges") if self.bins is not None else None)
         # RunVariable: ln a of a cosmological run (Time is then the cosmic time).
         state = RunState(time=float(hd.get("RunVariable", hd["Time"])), step=int(hd["Step"]),
                          dt=float(hd["TimeStep"]),

@@ -27,6 +27,12 @@ Ghost refresh: each pass declares the fields it reads at neighbours
 (``ghost_fields``); ``view`` sends exactly those before the pass runs. The reverse,
 ghost values back to their owners (``lower_owned``), serves the time bins' wake-up of
 neighbours, where a ghost woken on one rank wakes its owner.
+
+A time-bin restart rebuilds the file's last pair list (engine ``restore_pair_list``): on
+the slabs the file recorded (``restore_slabs``) the particles migrate by the positions of
+that build (``migrate(x=...)``), which puts each back on the rank that wrote it, in its
+store order, and the ghosts are selected by those positions (``select_ghosts(x=...)``) and
+the build radii, as the build selected them.
 """
 from __future__ import annotations
 
@@ -81,11 +87,26 @@ class SlabDomain:
         self.lowered = 0  # owned values lowered by other ranks' ghost copies (lower_owned)
 
     # ------------------------------------------------------------- ownership
-    def balance(self, store, weights: np.ndarray | None = None) -> None:
-        """New slab edges for equal work over the particles held now (any split)."""
+    def balance(self, store, weights: np.ndarray | None = None,
+                x: np.ndarray | None = None) -> None:
+        """New slab edges for equal work over the particles held now (any split); ``x``:
+        the positions along x to balance (default the store's)."""
         w = np.ones(store.n) if weights is None else np.asarray(weights, dtype=np.float64)
-        self.slabs = balanced_slabs(store.pos[:, 0], w, float(self.box[0]), self.comm)
+        x = store.pos[:, 0] if x is None else x
+        self.slabs = balanced_slabs(x, w, float(self.box[0]), self.comm)
         self.rebalances += 1
+
+    def restore_slabs(self, edges) -> bool:
+        """Take the slab edges a run recorded (a restart: the edges of its last build, so
+        that every particle goes back to the rank that owned it). Edges of another rank
+        count (or none) set nothing: returns False, and the caller balances afresh."""
+        if edges is None:
+            return False
+        e = np.asarray(edges, dtype=np.float64).ravel()
+        if e.size != self.comm.size + 1 or e[-1] != float(self.box[0]):
+            return False
+        self.slabs = Slabs(e)
+        return True
 
     def work_imbalance(self, store, weights: np.ndarray | None = None) -> float:
         """Imbalance of the work per rank if every particle were with its slab owner."""
@@ -95,13 +116,21 @@ class SlabDomain:
         return imbalance(work)
 
     def migrate(self, store, passengers: dict[str, np.ndarray] | None = None,
-                weights: np.ndarray | None = None, rebalance: bool = True):
+                weights: np.ndarray | None = None, rebalance: bool = True,
+                x: np.ndarray | None = None):
         """Send every particle (all its fields, and its rows of the ``passengers``) to its
         slab's owner, re-balancing first when the imbalance exceeds the threshold.
         Returns the new store and passengers. Ghosts are dropped (select them anew).
 
         ``rebalance=False`` keeps the slab edges and the ghosts: for a second particle
-        type (dark matter beside gas), whose particles follow the slabs the first sets."""
+        type (dark matter beside gas), whose particles follow the slabs the first sets,
+        and for a restart on restored edges. ``x``: the positions along x that choose each
+        owner (default the store's; a time-bin restart places its gas by the positions of
+        the last pair-list build, where that build migrated it).
+
+        Each rank receives its particles in the senders' rank order, each sender's in its
+        row order: rows read from a file written rank after rank come back in the writer's
+        order wherever the owners are the writer's."""
         passengers = dict(passengers or {})
         comm = self.comm
         if rebalance:
@@ -110,7 +139,7 @@ class SlabDomain:
             return store, passengers  # one slab: every particle stays where it is
         if rebalance and self.work_imbalance(store, weights) > self.rebalance_threshold:
             self.balance(store, weights)
-        dest = self.slabs.owner(store.pos[:, 0])
+        dest = self.slabs.owner(store.pos[:, 0] if x is None else x)
         self.migrated += int(comm.sum(int(np.count_nonzero(dest != comm.rank))))
         # The arrays travel in the order of their names, the same on every rank whatever
         # the order in which the fields or passengers were added.
@@ -132,13 +161,15 @@ class SlabDomain:
         self.ghost = {}
         self.ghost_counts = [0] * self.comm.size
 
-    def select_ghosts(self, store, Hb: np.ndarray) -> None:
+    def select_ghosts(self, store, Hb: np.ndarray, x: np.ndarray | None = None) -> None:
         """Choose which owned particles every other rank needs (see the module docstring)
-        for build radii ``Hb`` of the owned particles, and send their PAIR_LIST_FIELDS."""
+        for build radii ``Hb`` of the owned particles, and send their PAIR_LIST_FIELDS.
+        ``x``: the positions along x of the build (default the store's; a time-bin restart
+        selects the layer of the file's last build from its recorded positions)."""
         comm = self.comm
         local_max = float(Hb.max()) if Hb.size else 0.0
         Hb_max = comm.gather(local_max)
-        x = store.pos[:, 0]
+        x = store.pos[:, 0] if x is None else x
         send = []
         for r in range(comm.size):
             if r == comm.rank:

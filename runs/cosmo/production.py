@@ -15,10 +15,10 @@ each eta in cm^2/s is converted with astropy from that unit system (1 Mpc km/s =
 
 Each run is one ``cosmo-spmhd run`` under ``mpiexec -n 2`` (cosmo_spmhd.sweep.execute: a
 DONE run is never redone, a RUNNING lock held by a live process is skipped, an interrupted
-run continues from its last snapshot or restart file with ``--restart``). A TimeBins run is
-refused a restart on more than one rank in this version (engine.py, docs/time_bins.md
-section 11), so a continuation runs on ``--resume-ranks`` ranks (default 1) from the file
-the 2-rank start wrote. The IC file (2LPT at z = 63, Beltrami seed of 10 waves along z at
+run continues from its last snapshot or restart file with ``--restart``). A continuation
+runs on ``--resume-ranks`` ranks (default: ``--ranks``, 2): a TimeBins file restarts on any
+rank count, and on the ranks that wrote it it continues the uninterrupted run bitwise
+(docs/time_bins.md section 13). The IC file (2LPT at z = 63, Beltrami seed of 10 waves along z at
 the paper's physical rms 2.97e-2 uG) is written by make_ics.py if missing.
 
 After every invocation the small records (statistics, per-rank statistics and step log
@@ -128,8 +128,9 @@ def main(argv=None) -> int:
     ap.add_argument("--only", nargs="+", metavar="NAME", help="run these (default: all)")
     ap.add_argument("--list", action="store_true", help="print the runs and exit")
     ap.add_argument("--ranks", type=int, default=2, help="ranks of a run's first invocation")
-    ap.add_argument("--resume-ranks", type=int, default=1,
-                    help="ranks of a continuation (TimeBins restarts are refused on > 1 rank)")
+    ap.add_argument("--resume-ranks", type=int, default=None,
+                    help="ranks of a continuation (default: --ranks, the ranks that wrote the "
+                         "file, on which a TimeBins run continues bitwise)")
     ap.add_argument("--threads", type=int, default=1, help="numba threads per rank")
     ap.add_argument("--n", type=int, help="smoke test: particles per side (own ICs, outputs under output/)")
     ap.add_argument("--mesh", type=int, help="override Gravity:mesh_side_length (with --n: default 3 n)")
@@ -174,7 +175,7 @@ def main(argv=None) -> int:
         ensure_ics(ics, n, seed["this_project_a2"])
         out = out_root / r.name
         resuming = out.exists() and sweep.last_restart_point(out) is not None
-        ranks = args.resume_ranks if resuming and scene["TimeBins"].scheme == "bins" else args.ranks
+        ranks = args.resume_ranks if resuming and args.resume_ranks is not None else args.ranks
         run = sweep.Run(r.name, scene_path, overrides, ranks=ranks)
         t0 = time.perf_counter()
         sweep.execute(run, out_root, threads=args.threads, archive=archive)
