@@ -226,6 +226,16 @@ MHD = Section(
           "against 0.038). Off reproduces the plain Brookshaw form, which conserves the total flux "
           "exactly; on, the Ohmic term's flux error is ~1e-3 of its rate on a strongly disordered "
           "load, 5-10 times below that of the stretching term (docs/kinematic_results.md)."),
+        P("ohmic_operator", str, "brookshaw",
+          "Ours: the Laplacian of the Ohmic term. 'brookshaw': the pair-symmetric SPH form (with "
+          "MHD:normalised_laplacian), which conserves the flux of B/rho pair by pair. 'taylor_corrected': "
+          "the first-order Taylor term that a disordered load leaves in that form removed with the "
+          "linear-exact gradient, normalised on r^2/2 (exact for linear fields and |x|^2). On the load a "
+          "prescribed flow makes, the Brookshaw form couples a smooth mode to particle-scale noise and "
+          "diffuses it 8-9 % too slowly at every resolution; this form does not (docs/kinematic_results.md, "
+          "mhd/consistent_ohmic.py). Not pair-conservative: prescribed-velocity scenes with constant "
+          "resistivity only.",
+          choices=("brookshaw", "taylor_corrected")),
         P("tensile_correction", bool, True,
           "Ours: subtract the B (div B) part of the Maxwell-stress force (Borve et al. 2001 monopole correction) "
           "with SWIFT's plasma-beta weight (full at beta <= 2, none at beta >= 10); evolved-velocity scenes only."),
@@ -616,6 +626,20 @@ def _split_terms_need_prescribed_velocity(get):
                              "allowed here: 'explicit'")
 
 
+def _taylor_ohmic_scope(get):
+    if get("MHD", "ohmic_operator") != "taylor_corrected":
+        return None
+    if get("Scheme", "velocity") != "prescribed":
+        return Violation("MHD", "ohmic_operator",
+                         "'taylor_corrected' is implemented for prescribed-velocity scenes (Scheme:velocity = "
+                         "'prescribed'): it is not pair-conservative, so the Ohmic heating of an energy equation "
+                         "would have no exact partner; allowed here: 'brookshaw'")
+    if get("MHD", "resistivity") != "constant":
+        return Violation("MHD", "ohmic_operator",
+                         f"'taylor_corrected' is implemented for MHD:resistivity = 'constant' (here "
+                         f"{get('MHD', 'resistivity')!r}); allowed here: 'brookshaw'")
+
+
 def _cosmology_needs_evolved_velocity(get):
     if get("Scheme", "cosmology") and get("Scheme", "velocity") != "evolved":
         return Violation("Scheme", "cosmology",
@@ -712,6 +736,8 @@ RULES = (
     Rule("`MHD:diffusion_integrator = \"rkl2\"` and `MHD:cleaning_integrator = \"substeps\"` require "
          "`Scheme:velocity = \"prescribed\"`.",
          _split_terms_need_prescribed_velocity, ("Scheme", "MHD")),
+    Rule("`MHD:ohmic_operator = \"taylor_corrected\"` requires `Scheme:velocity = \"prescribed\"` and "
+         "`MHD:resistivity = \"constant\"`.", _taylor_ohmic_scope, ("Scheme", "MHD")),
     Rule("`Scheme:gravity = \"pm\"` requires `Scheme:velocity = \"evolved\"`.", _gravity_needs_evolved_velocity,
          ("Scheme",)),
     Rule("`Gravity:mesh_side_length` must be even.", _mesh_even, ("Gravity",)),
@@ -733,7 +759,7 @@ RULES = (
     Rule("`Scheme:cosmology = true` needs `EoS:adiabatic_index = 5/3`.", _cosmology_adiabatic_index,
          ("Scheme", "EoS")),
     Rule("`TimeBins:scheme = \"bins\"` requires `Scheme:hydro = \"sphenix\"` (or a gravity-only scene) and "
-         "`MHD:resistivity = \"constant\"`; it runs on one rank (no MPI).", _time_bins_scope,
+         "`MHD:resistivity = \"constant\"`.", _time_bins_scope,
          ("TimeBins", "Scheme", "MHD")),
 )
 

@@ -53,7 +53,7 @@ EMPTY3 = np.zeros((0, 3))
 
 
 @nb.njit(inline="always", cache=True)
-def _inverse_sym3(c00, c01, c02, c11, c12, c22):
+def inverse_sym3(c00, c01, c02, c11, c12, c22):
     """Inverse of a symmetric 3x3 matrix by cofactors, and whether it is safe to use:
     invertible with a Frobenius condition number below 1e3."""
     A = c11 * c22 - c12 * c12
@@ -355,7 +355,7 @@ def induction_pass(kid, gamma, pos, vel, mass, h, rho, omega, B, psi, c_h, psi_h
         curlB[a, 2] = cz * inv
         ok = False
         if corrected:
-            ok, i00, i01, i02, i11, i12, i22 = _inverse_sym3(c00, c01, c02, c11, c12, c22)
+            ok, i00, i01, i02, i11, i12, i22 = inverse_sym3(c00, c01, c02, c11, c12, c22)
         if ok:
             # grad v = D(v) C^-1 and grad B = D(B) C^-1, entry (i, j) = d f_i / d x_j.
             g00 = v00 * i00 + v01 * i01 + v02 * i02

@@ -12,10 +12,12 @@ import numpy as np
 
 from ..kernels import Kernel
 from ..particles import ParticleStore
+from .consistent_ohmic import laplacian_coefficients
 from .direct_induction import EMPTY1, EMPTY3, induction_pass
 from .fields import ADAPTIVE_RESISTIVITY_FIELDS, DIRECT_INDUCTION_FIELDS, INDUCTION_TERM_FIELDS
 from .metrics import METRIC_FIELDS
 from .resistivity import OWAdaptiveResistivity
+from .super_step import gershgorin_rows, ohmic_rate as ohmic_pair_rate
 
 _DEDNER_OFF = (EMPTY3, EMPTY3, EMPTY3)
 # dt max|lambda| the resistive criterion allows (the kick-drift-kick needs it below 1).
@@ -56,6 +58,10 @@ class DirectInduction:
     # that the engine relaxes after every pass toward OW = target (resistivity.py); None: the
     # constant eta above.
     adaptive: OWAdaptiveResistivity | None = None
+    # MHD:ohmic_operator = 'taylor_corrected': the Ohmic Laplacian without the first-order
+    # Taylor term that a disordered load leaves in the Brookshaw form (consistent_ohmic.py);
+    # 'brookshaw': the pair-symmetric form of the induction pass.
+    ohmic_operator: str = "brookshaw"
 
     @classmethod
     def from_scene(cls, scene, keep_terms: bool = False) -> "DirectInduction":
@@ -74,7 +80,8 @@ class DirectInduction:
                        m.resistive_eta > 0.0 or m.resistivity == "ow_adaptive"),
                    cleaning_substeps=m.cleaning_integrator == "substeps",
                    adaptive=(OWAdaptiveResistivity.from_section(m)
-                             if m.resistivity == "ow_adaptive" else None))
+                             if m.resistivity == "ow_adaptive" else None),
+                   ohmic_operator=m.ohmic_operator)
 
     @property
     def fields(self):
@@ -161,17 +168,50 @@ class DirectInduction:
         else:
             terms = (EMPTY3,) * 4
             extra = (EMPTY3, EMPTY3)
+        taylor = self.ohmic_operator == "taylor_corrected"
         induction_pass(k.kid, k.gamma, store.pos, store.vel, store.mass, store.h, store.rho,
                        store.omega, store.B, store.psi, store.c_h, psi_hat, box, pairs.offsets,
-                       pairs.nbr, self.resistivity(store), self.alpha_B, self.sigma_h,
+                       pairs.nbr, 0.0 if taylor else self.resistivity(store), self.alpha_B, self.sigma_h,
                        self.sigma_divv, self.sigma_p, self.corrected_gradients,
                        store.dB_over_rho_dt, store.dpsi_hat_dt, store.divB, store.curlB,
                        store.divv, store.dh_dt, store.grad1, store.v_sig,
                        store.diff_rate, *terms, self.mu0, *extra,
                        self.omega_floor, self.normalised_laplacian, self.volume_weighted_stretching,
-                       ohm_coef, not self.super_step, *dedner_operator,
+                       EMPTY1 if taylor else ohm_coef, not self.super_step, *dedner_operator,
                        not self.cleaning_substeps,
                        store.ow_eta if self.adaptive is not None else EMPTY1)
+        if taylor:
+            self._taylor_ohmic(store, box, pairs, ohm_coef, keep=self.keep_terms and with_terms)
+
+    def _taylor_ohmic(self, store, box, pairs, ohm_coef, keep: bool) -> None:
+        """The Ohmic term with the Taylor-corrected operator (consistent_ohmic.py), after a
+        pass run with eta = 0: into the rates and the Gershgorin rows, or as the RKL2
+        operator's coefficients; the Laplacian of B for the metrics (OW, eq. 52)."""
+        k = self.kernel
+        offsets, nbr = pairs.offsets, pairs.nbr
+        n = offsets.shape[0] - 1
+        kappa = np.empty(nbr.shape[0])
+        fallback = np.empty(n, dtype=np.int8)
+        laplacian_coefficients(k.kid, k.gamma, store.pos, store.mass, store.h, store.rho, box,
+                               offsets, nbr, kappa, fallback)
+        rho = store.rho
+        # The rate of B/rho as the other Ohmic forms write it: sum_b c_ab (B_a - B_b).
+        coef = kappa * (-self.eta / np.repeat(rho[:n], np.diff(offsets)))
+        if keep:
+            # L B = sum_b kappa_ab (B_b - B_a): the pair-rate kernel with kappa, negated.
+            lap = store.lapB
+            ohmic_pair_rate(offsets, nbr, kappa, store.B, lap)
+            np.negative(lap[:n], out=lap[:n])
+            np.multiply(lap[:n], self.eta / rho[:n, None], out=store.ind_ohmic[:n])
+        if self.super_step:
+            ohm_coef[...] = coef
+            return
+        rate = np.empty((n, 3))
+        ohmic_pair_rate(offsets, nbr, coef, store.B, rate)
+        store.dB_over_rho_dt[:n] += rate
+        rows = np.empty(n)
+        gershgorin_rows(offsets, nbr, coef, rho, rows)
+        store.diff_rate[:n] += rows
 
     def timestep_candidates(self, store: ParticleStore, cfl: float) -> dict[str, np.ndarray]:
         """Per-particle limits beyond the CFL one: Ohmic diffusion and Dedner damping/waves."""

@@ -280,3 +280,25 @@ def test_extreme_resistivities_stay_stable(tmp_path, eta):
         assert s["B_rms"][-1] > s["B_rms"][0]
         assert s["B_rms"][-1] < s["B_rms"][0] * np.exp(np.sqrt(6.0) * 2.0)
         assert np.all(s["divB_rel_rms"] < 1.0) and np.all(s["R0c_gt1"] < 0.05)
+
+
+def test_taylor_corrected_ohmic_term_through_both_integrators(tmp_path):
+    """MHD:ohmic_operator = 'taylor_corrected' in a run: the k = 1 Beltrami field without
+    flow on a perturbed lattice decays at the same rate whether the term is kicked
+    explicitly or integrated by RKL2 stages from the exported pair coefficients, and at
+    least as close to eta k^2 as under the Brookshaw form."""
+    eta = 0.5
+    rates = {}
+    for name, over in {"taylor": ["MHD:ohmic_operator=taylor_corrected"],
+                       "taylor_rkl2": ["MHD:ohmic_operator=taylor_corrected",
+                                       "MHD:diffusion_integrator=rkl2"],
+                       "brookshaw": []}.items():
+        out = tmp_path / name
+        s = scene(eta=eta, v0=1e-9, w0=1e-9, t_end=1.0, n=12,
+                  overrides=["InitialConditions:particle_load=perturbed_lattice", *over])
+        Simulation(s, out, log=lambda *a: None).run()
+        g = growth_from_output(out, (0.2, 1.0))
+        assert g.delta_gamma < 1e-3
+        rates[name] = g.gamma
+    assert rates["taylor_rkl2"] == pytest.approx(rates["taylor"], abs=2e-3 * eta)
+    assert abs(rates["taylor"] + eta) <= abs(rates["brookshaw"] + eta) + 1e-3 * eta

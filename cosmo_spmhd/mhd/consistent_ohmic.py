@@ -1,0 +1,136 @@
+"""The Taylor-corrected Ohmic operator (MHD:ohmic_operator = 'taylor_corrected').
+
+Why: on the load a prescribed flow makes (a glass advected by Roberts flow I), the
+Brookshaw Laplacian L_B f_a = n_a sum_b w_ab (f_b - f_a), w_ab = V_b (F_a + F_b) / r_ab
+(F = -dW/dr, n_a the normalisation 3 / sum_b w_ab r_ab^2 / 2), keeps a first-order Taylor
+term n_a (sum_b w_ab r_ba) . grad f that the disorder leaves non-zero: its pointwise error
+on a smooth field is larger than the Laplacian itself and grows as 1/h. Its projection on
+the smooth mode is small (one pass: 0.3-0.7 % low), but the operator couples the mode to
+the particle-scale modes, which decay at rates ~ eta / h^2, and to second order in that
+coupling the mode's own decay rate is raised by about
+sum_p |c_mp|^2 / (eta k_p^2) ~ (eta k^2 / (k h))^2 / (eta / h^2) = eta k^2, independent
+of h. Measured on the frozen advected loads with the k = 1 Beltrami mode
+(runs/roberts_flow/ohmic_operator_check.py): the mode decays 8-9 % slower than the
+operator's one-pass rate (9 % slower than eta k^2) at 16^3, 24^3 and 32^3 alike: the
+growth-rate offset proportional to eta that does not fall with N.
+
+This operator removes the first-order term with the linear-exact gradient and
+normalises what is left on r^2 / 2:
+
+    L f_a = n'_a sum_b w_ab (f_b - f_a - r_ba . G_a f),
+    G_a f = M_a^-1 sum_b w'_ab (f_b - f_a) r_ba,   M_a = sum_b w'_ab r_ba r_ba^T,
+    n'_a = 3 / sum_b w_ab (r_ab^2 / 2 - r_ba . M_a^-1 sum_c w'_ac (r_ac^2 / 2) r_ca),
+
+with w'_ab = V_b F_a / r_ab, so that G is exact for linear fields and L exact for linear
+fields and for |x|^2 (on a glass n'_a = n_a and the operator is the normalised Brookshaw
+form). As a pair form, L f_a = sum_b kappa_ab (f_b - f_a) with
+kappa_ab = n'_a w_ab - w'_ab (M_a^-1 g_a) . r_ba and g_a = n'_a sum_b w_ab r_ba, so the
+explicit kick, the Gershgorin bound and the RKL2 stages (super_step.py) take it as they
+take the Brookshaw coefficients.
+
+Also tried on the same loads (docs/kinematic_results.md): a symmetric 3 x 3 tensor in
+place of n'_a, exact for every quadratic: as accurate on the smooth mode but with a
+growing mode (noise amplified) on the 24^3 load at t = 20; and the trace of a quadratic
+least-squares fit: unstable already at 16^3.
+
+What it gives up: kappa is not symmetric, so the flux of B/rho is not pair-conservative
+and the Ohmic heating has no exact partner; the scene rules allow it only with a
+prescribed flow (no energy equation). Its eigenvalues need not be real; measured on the
+advected loads random fields decay at least as fast as under the Brookshaw form.
+"""
+from __future__ import annotations
+
+import numba as nb
+import numpy as np
+
+from ..kernels import kernel_terms
+# The linear-exact gradient's matrix inverse, with the same conditioning rule (a particle
+# whose second-moment matrix is unsafe to invert falls back, here to the Brookshaw form).
+from .direct_induction import inverse_sym3
+
+
+@nb.njit(inline="always", cache=True)
+def _pair(kid, gamma, pos, mass, h, rho, box, a, b):
+    """(dx, dy, dz) = x_b - x_a (nearest image), r, and the weights w = V_b (F_a + F_b) / r,
+    w' = V_b F_a / r (F = -dW/dr); r = 0 or outside both supports gives zero weights."""
+    dx = pos[b, 0] - pos[a, 0]
+    dy = pos[b, 1] - pos[a, 1]
+    dz = pos[b, 2] - pos[a, 2]
+    dx -= box[0] * np.rint(dx / box[0])
+    dy -= box[1] * np.rint(dy / box[1])
+    dz -= box[2] * np.rint(dz / box[2])
+    r = np.sqrt(dx * dx + dy * dy + dz * dz)
+    Ha = gamma * h[a]
+    Hb = gamma * h[b]
+    if r == 0.0 or (r >= Ha and r >= Hb):
+        return dx, dy, dz, r, 0.0, 0.0
+    Fa = 0.0
+    if r < Ha:
+        _, dWa, _ = kernel_terms(kid, r, Ha)
+        Fa = -dWa
+    Fb = 0.0
+    if r < Hb:
+        _, dWb, _ = kernel_terms(kid, r, Hb)
+        Fb = -dWb
+    V = mass[b] / rho[b]
+    return dx, dy, dz, r, V * (Fa + Fb) / r, V * Fa / r
+
+
+@nb.njit(parallel=True, cache=True)
+def laplacian_coefficients(kid, gamma, pos, mass, h, rho, box, offsets, nbr, kappa, fallback):
+    """kappa (one entry per pair of the list): the operator's pair coefficients, with
+    L f_a = sum_b kappa_ab (f_b - f_a) for the rows of the list; ``fallback[a]`` is 1 where
+    the particle kept the normalised Brookshaw weights (singular M_a, or a normalisation
+    that is not positive). Arrays other than ``kappa`` and ``fallback`` include the ghosts
+    the list names."""
+    n = offsets.shape[0] - 1
+    for a in nb.prange(n):
+        m00 = m01 = m02 = m11 = m12 = m22 = 0.0
+        q0 = q1 = q2 = 0.0     # sum w' (r^2 / 2) r_ba: the gradient's error on |x|^2 / 2
+        s0 = s1 = s2 = 0.0     # sum w r_ba: the first moment the Taylor term carries
+        m2 = 0.0               # sum w r^2 / 2
+        for k in range(offsets[a], offsets[a + 1]):
+            dx, dy, dz, r, w, wp = _pair(kid, gamma, pos, mass, h, rho, box, a, nbr[k])
+            if w == 0.0:
+                continue
+            half_r2 = 0.5 * r * r
+            m2 += w * half_r2
+            m00 += wp * dx * dx
+            m01 += wp * dx * dy
+            m02 += wp * dx * dz
+            m11 += wp * dy * dy
+            m12 += wp * dy * dz
+            m22 += wp * dz * dz
+            q = wp * half_r2
+            q0 += q * dx
+            q1 += q * dy
+            q2 += q * dz
+            s0 += w * dx
+            s1 += w * dy
+            s2 += w * dz
+        ok, i00, i01, i02, i11, i12, i22 = inverse_sym3(m00, m01, m02, m11, m12, m22)
+        resp = 0.0
+        if ok:
+            e0 = i00 * q0 + i01 * q1 + i02 * q2
+            e1 = i01 * q0 + i11 * q1 + i12 * q2
+            e2 = i02 * q0 + i12 * q1 + i22 * q2
+            resp = m2 - (s0 * e0 + s1 * e1 + s2 * e2)
+            ok = resp > 0.0
+        if not ok:
+            fallback[a] = 1
+            nrm = 3.0 / m2 if m2 > 0.0 else 0.0
+            for k in range(offsets[a], offsets[a + 1]):
+                _, _, _, _, w, _ = _pair(kid, gamma, pos, mass, h, rho, box, a, nbr[k])
+                kappa[k] = nrm * w
+            continue
+        fallback[a] = 0
+        nrm = 3.0 / resp
+        g0 = nrm * s0
+        g1 = nrm * s1
+        g2 = nrm * s2
+        y0 = i00 * g0 + i01 * g1 + i02 * g2
+        y1 = i01 * g0 + i11 * g1 + i12 * g2
+        y2 = i02 * g0 + i12 * g1 + i22 * g2
+        for k in range(offsets[a], offsets[a + 1]):
+            dx, dy, dz, r, w, wp = _pair(kid, gamma, pos, mass, h, rho, box, a, nbr[k])
+            kappa[k] = nrm * w - wp * (y0 * dx + y1 * dy + y2 * dz)

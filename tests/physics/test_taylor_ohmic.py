@@ -1,0 +1,120 @@
+"""The Taylor-corrected Ohmic operator (MHD:ohmic_operator = 'taylor_corrected',
+mhd/consistent_ohmic.py): exact for linear fields and |x|^2 on any load, accurate
+pointwise on a disordered one where the Brookshaw form is not, a mode that decays at the
+operator's own rate (no noise-driven slow-down), a stable spectrum inside its Gershgorin
+bound, and the same term in the explicit and the RKL2 integrators."""
+import numpy as np
+import pytest
+from scipy.linalg import expm
+
+from cosmo_spmhd.mhd.consistent_ohmic import laplacian_coefficients
+from cosmo_spmhd.mhd.direct_induction import rates_on_load
+from cosmo_spmhd.mhd.super_step import gershgorin_rows, ohmic_rate
+from ics.magnetic import beltrami
+
+from .conftest import disordered_load
+
+
+@pytest.fixture(scope="module")
+def load():
+    return disordered_load(8, seed=3)
+
+
+def _kappa(load):
+    off, nbr = load.pairs.offsets, load.pairs.nbr
+    kappa = np.empty(nbr.shape[0])
+    fallback = np.empty(load.pos.shape[0], dtype=np.int8)
+    k = load.kernel
+    laplacian_coefficients(k.kid, k.gamma, load.pos, load.mass, load.h, load.rho, load.box,
+                           off, nbr, kappa, fallback)
+    return kappa, fallback
+
+
+def _separations(load):
+    off, nbr = load.pairs.offsets, load.pairs.nbr
+    a = np.repeat(np.arange(load.pos.shape[0]), np.diff(off))
+    dx = load.pos[nbr] - load.pos[a]
+    dx -= load.box * np.rint(dx / load.box)
+    return a, dx
+
+
+def _matrix(load, kappa):
+    """L as a dense matrix: (L f)_a = sum_b kappa_ab (f_b - f_a)."""
+    n = load.pos.shape[0]
+    A = np.zeros((n, n))
+    a, _ = _separations(load)
+    np.add.at(A, (a, load.pairs.nbr), kappa)
+    A[np.arange(n), np.arange(n)] -= np.bincount(a, kappa, n)
+    return A
+
+
+def test_exact_for_linear_fields_and_r2(load):
+    kappa, fallback = _kappa(load)
+    assert fallback.sum() == 0
+    a, dx = _separations(load)
+    n = load.pos.shape[0]
+    first = np.stack([np.bincount(a, kappa * dx[:, i], n) for i in range(3)], 1)
+    second = np.bincount(a, kappa * 0.5 * (dx * dx).sum(1), n)
+    scale = np.bincount(a, np.abs(kappa) * np.sqrt((dx * dx).sum(1)), n)
+    assert np.abs(first).max() < 1e-11 * scale.max()
+    assert np.abs(second - 3.0).max() < 1e-11
+
+
+def test_pointwise_error_on_a_smooth_field_far_below_brookshaw(load):
+    """On the disordered load the Brookshaw form's first-order Taylor term dominates its
+    pointwise error; without it the error is the second-order remainder."""
+    kappa, _ = _kappa(load)
+    B = beltrami(load.pos, 1.0, 1.0)
+    exact = -B                           # k = 1
+    got = np.empty_like(B)
+    ohmic_rate(load.pairs.offsets, load.pairs.nbr, -kappa, B, got)    # sum kappa (B_b - B_a)
+    ref = rates_on_load(load, B, np.zeros_like(B), eta=1.0, normalised_laplacian=True)
+    brook = ref["ohm"] * load.rho[:, None]           # eta lap B / rho, eta = 1
+    err = np.sqrt(((got - exact) ** 2).sum() / (exact ** 2).sum())
+    err_b = np.sqrt(((brook - exact) ** 2).sum() / (exact ** 2).sum())
+    assert err_b > 0.2                   # measured 0.25 on this load (8 % density scatter)
+    assert err < 0.4 * err_b             # measured 0.078
+
+
+def test_mode_decays_at_the_operator_s_rate_without_noise_slow_down(load):
+    """The Brookshaw operator couples the smooth mode to particle-scale noise, which slows
+    the mode's decay below its one-pass rate (second-order perturbation); measured on the
+    dense matrix exponential of each operator acting on b = B / rho."""
+    kappa, _ = _kappa(load)
+    rho, V = load.rho, load.volume
+    Bm = beltrami(load.pos, 1.0, 1.0)
+    norm = (V[:, None] * Bm * Bm).sum()
+
+    def rates(A):
+        Ab = np.diag(1.0 / rho) @ A @ np.diag(rho)
+        one_pass = (V[:, None] * (A @ Bm) * Bm).sum() / norm
+        T = 1.0
+        b = expm(Ab * T) @ (Bm / rho[:, None])
+        amp = (V[:, None] * (b * rho[:, None]) * Bm).sum() / norm
+        return one_pass, np.log(amp) / T
+
+    taylor_pass, taylor_rate = rates(_matrix(load, kappa))
+    # The Brookshaw operator's matrix from the pass's pair coefficients.
+    split = rates_on_load(load, np.zeros((load.pos.shape[0], 3)), np.zeros((load.pos.shape[0], 3)),
+                          eta=1.0, normalised_laplacian=True, split=True)
+    coef = split["ohm_coef"]                 # rate = sum_b c (B_a - B_b), c = -kappa / rho_a
+    a, _ = _separations(load)
+    brook_pass, brook_rate = rates(_matrix(load, -coef * rho[a]))
+    brook_shift = brook_rate - brook_pass
+    taylor_shift = taylor_rate - taylor_pass
+    assert brook_shift > 0.007               # the slow-down: measured +0.0097 on this load
+    assert abs(taylor_shift) < 0.15 * brook_shift   # measured +0.0008
+    assert abs(taylor_rate + 1.0) < abs(brook_rate + 1.0)
+
+
+def test_spectrum_stable_and_inside_the_gershgorin_bound(load):
+    kappa, _ = _kappa(load)
+    rho = load.rho
+    a, _ = _separations(load)
+    A = np.diag(1.0 / rho) @ _matrix(load, kappa) @ np.diag(rho)
+    lam = np.linalg.eigvals(A)
+    coef = -kappa / rho[a]
+    rows = np.empty(rho.shape[0])
+    gershgorin_rows(load.pairs.offsets, load.pairs.nbr, coef, rho, rows)
+    assert lam.real.max() < 1e-9 * rows.max()
+    assert np.abs(lam).max() <= rows.max() * (1 + 1e-12)
