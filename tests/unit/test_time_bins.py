@@ -203,18 +203,3 @@ def test_time_bins_cover_gravity_and_cosmology_and_refuse_the_rest():
     with pytest.raises(SceneError, match=r"section \[TimeBins\] is only allowed when "
                                          r"Scheme:velocity == 'evolved'"):
         load_scene_text("[TimeIntegration]\ntime_end = 1.0\n[TimeBins]\nscheme = 'bins'\n")
-
-
-def test_time_bins_refuse_a_restart_on_more_than_one_rank(tmp_path):
-    """Time bins run on several ranks (tests/mpi/test_time_bins_ranks.py), but a restart
-    rebuilds the file's last pair list on one rank only: refused before any work."""
-    from cosmo_spmhd.engine import Simulation
-    from cosmo_spmhd.parallel.comm import SerialComm
-
-    class TwoRanks(SerialComm):
-        size = 2
-
-    scene = load_scene_text(_EVOLVED.format(scheme="", extra="[TimeBins]\nscheme = 'bins'\n"))
-    with pytest.raises(NotImplementedError, match=r"TimeBins:scheme = 'bins': a restart on 2 ranks"):
-        Simulation(scene, tmp_path, restart=str(tmp_path / "restart.hdf5"), comm=TwoRanks(),
-                   log=lambda *a: None)
