@@ -77,9 +77,12 @@ def _pair(kid, gamma, pos, mass, h, rho, box, a, b):
 
 
 @nb.njit(parallel=True, cache=True)
-def laplacian_coefficients(kid, gamma, pos, mass, h, rho, box, offsets, nbr, kappa, fallback):
+def laplacian_coefficients(kid, gamma, pos, mass, h, rho, box, offsets, nbr, row_scale, kappa,
+                           coef, fallback):
     """kappa (one entry per pair of the list): the operator's pair coefficients, with
-    L f_a = sum_b kappa_ab (f_b - f_a) for the rows of the list; ``fallback[a]`` is 1 where
+    L f_a = sum_b kappa_ab (f_b - f_a) for the rows of the list, and coef = row_scale[a]
+    kappa_ab, the coefficients of the term as the engine integrates it (for the Ohmic rate of
+    B/rho, row_scale = -eta / rho_a); ``fallback[a]`` is 1 where
     the particle kept the normalised Brookshaw weights (singular M_a, or a normalisation
     that is not positive). Arrays other than ``kappa`` and ``fallback`` include the ghosts
     the list names."""
@@ -122,6 +125,7 @@ def laplacian_coefficients(kid, gamma, pos, mass, h, rho, box, offsets, nbr, kap
             for k in range(offsets[a], offsets[a + 1]):
                 _, _, _, _, w, _ = _pair(kid, gamma, pos, mass, h, rho, box, a, nbr[k])
                 kappa[k] = nrm * w
+                coef[k] = row_scale[a] * kappa[k]
             continue
         fallback[a] = 0
         nrm = 3.0 / resp
@@ -134,3 +138,4 @@ def laplacian_coefficients(kid, gamma, pos, mass, h, rho, box, offsets, nbr, kap
         for k in range(offsets[a], offsets[a + 1]):
             dx, dy, dz, r, w, wp = _pair(kid, gamma, pos, mass, h, rho, box, a, nbr[k])
             kappa[k] = nrm * w - wp * (y0 * dx + y1 * dy + y2 * dz)
+            coef[k] = row_scale[a] * kappa[k]

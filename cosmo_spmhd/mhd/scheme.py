@@ -190,13 +190,14 @@ class DirectInduction:
         k = self.kernel
         offsets, nbr = pairs.offsets, pairs.nbr
         n = offsets.shape[0] - 1
-        kappa = np.empty(nbr.shape[0])
-        fallback = np.empty(n, dtype=np.int8)
-        laplacian_coefficients(k.kid, k.gamma, store.pos, store.mass, store.h, store.rho, box,
-                               offsets, nbr, kappa, fallback)
         rho = store.rho
-        # The rate of B/rho as the other Ohmic forms write it: sum_b c_ab (B_a - B_b).
-        coef = kappa * (-self.eta / np.repeat(rho[:n], np.diff(offsets)))
+        kappa = np.empty(nbr.shape[0])
+        # The rate of B/rho as the other Ohmic forms write it: sum_b c_ab (B_a - B_b), with
+        # c_ab = -eta kappa_ab / rho_a; with RKL2 straight into the exported operator.
+        coef = ohm_coef if self.super_step else np.empty(nbr.shape[0])
+        fallback = np.empty(n, dtype=np.int8)
+        laplacian_coefficients(k.kid, k.gamma, store.pos, store.mass, store.h, rho, box,
+                               offsets, nbr, -self.eta / rho[:n], kappa, coef, fallback)
         if keep:
             # L B = sum_b kappa_ab (B_b - B_a): the pair-rate kernel with kappa, negated.
             lap = store.lapB
@@ -204,7 +205,6 @@ class DirectInduction:
             np.negative(lap[:n], out=lap[:n])
             np.multiply(lap[:n], self.eta / rho[:n, None], out=store.ind_ohmic[:n])
         if self.super_step:
-            ohm_coef[...] = coef
             return
         rate = np.empty((n, 3))
         ohmic_pair_rate(offsets, nbr, coef, store.B, rate)

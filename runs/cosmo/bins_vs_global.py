@@ -24,7 +24,6 @@ results/bins_vs_global/.
 from __future__ import annotations
 
 import argparse
-import json
 import math
 import shutil
 import subprocess
@@ -86,7 +85,7 @@ def dark_matter_pk(path: Path, n_mesh: int):
     return k, P, box
 
 
-def summarise(out: Path, n_side: int) -> dict:
+def summarise(out: Path) -> dict:
     st = read_statistics(out / "statistics.txt")
     lna = np.log(st["a"])
     span = float(lna[-1] - lna[0])
@@ -102,7 +101,7 @@ def report(n_side: int = 64) -> str:
     runs = sorted(p for p in OUT.glob("*_*") if (p / "DONE").exists())
     if not runs:
         return "no finished runs"
-    rows = {p.name: summarise(p, n_side) for p in runs}
+    rows = {p.name: summarise(p) for p in runs}
     lines = ["# Time bins against the global step: 2 x 64^3, P3M, same segment of ln a", "",
              "Command: `python runs/cosmo/bins_vs_global.py --snapshot "
              "runs/cosmo/output/production/2x64_eta0/snapshot_0007.hdf5` (2 ranks, 1 thread each; "

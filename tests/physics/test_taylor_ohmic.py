@@ -23,10 +23,12 @@ def load():
 def _kappa(load):
     off, nbr = load.pairs.offsets, load.pairs.nbr
     kappa = np.empty(nbr.shape[0])
+    coef = np.empty(nbr.shape[0])
     fallback = np.empty(load.pos.shape[0], dtype=np.int8)
     k = load.kernel
     laplacian_coefficients(k.kid, k.gamma, load.pos, load.mass, load.h, load.rho, load.box,
-                           off, nbr, kappa, fallback)
+                           off, nbr, np.ones(load.pos.shape[0]), kappa, coef, fallback)
+    assert np.array_equal(coef, kappa)       # unit row scale
     return kappa, fallback
 
 
