@@ -11,7 +11,9 @@ transform (real or complex) gives the same real field. The k = 0 mode is zero (t
 box has the mean density) and, by default, every Nyquist mode is zero too: a Nyquist
 mode has no sign for its wavevector, so its gradient (the displacement) and its half-cell
 shift (the gas grid) are not defined. Realisations depend on N and the seed; they are
-not nested across resolutions.
+not nested across resolutions by themselves; ``band_limited`` makes them so, giving the
+coarser grid the finer realisation's modes below its own Nyquist frequency (a resolution
+study on the same large-scale phases).
 """
 from __future__ import annotations
 
@@ -20,7 +22,8 @@ import math
 import numpy as np
 from scipy import fft
 
-__all__ = ["GridSpec", "white_noise", "gaussian_field", "hermitian_symmetrise", "from_real_space"]
+__all__ = ["GridSpec", "white_noise", "gaussian_field", "band_limited", "hermitian_symmetrise",
+           "from_real_space"]
 
 
 class GridSpec:
@@ -85,6 +88,20 @@ def gaussian_field(grid: GridSpec, power, seed: int, zero_nyquist: bool = True) 
     if zero_nyquist:
         delta_k[grid.nyquist_mask()] = 0.0
     return hermitian_symmetrise(delta_k)
+
+
+def band_limited(fine: GridSpec, delta_k: np.ndarray, coarse: GridSpec) -> np.ndarray:
+    """The modes of ``delta_k`` (on ``fine``) below the Nyquist frequency of ``coarse`` (same
+    box, fewer cells), on ``coarse``: the same continuous field, band-limited. delta_k
+    scales as N^3 for a given field (the module's convention), hence the factor."""
+    if coarse.box != fine.box or coarse.n > fine.n:
+        raise ValueError(f"band_limited: coarse grid {coarse.n}^3 of {coarse.box} must share the box "
+                         f"of the fine one ({fine.n}^3 of {fine.box}) and have no more cells")
+    n, h = coarse.n, coarse.n // 2
+    rows = np.r_[0:h, fine.n - h:fine.n]  # the fine grid's indices of k = -h+1 .. h-1 (and -h)
+    out = delta_k[np.ix_(rows, rows, np.arange(h + 1))] * (n / fine.n) ** 3
+    out[coarse.nyquist_mask()] = 0.0
+    return hermitian_symmetrise(out)
 
 
 def from_real_space(grid: GridSpec, values: np.ndarray) -> np.ndarray:

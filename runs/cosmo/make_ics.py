@@ -19,8 +19,9 @@ import numpy as np
 from cosmo_spmhd.analysis.power_spectrum import particle_power_spectrum
 from cosmo_spmhd.cosmology.background import FLAMINGO, Cosmology
 from ics.cosmological import ICParameters, make_cosmological_ics
+from ics.gaussian_field import GridSpec, band_limited, gaussian_field
 from ics.power_spectrum import LinearPowerSpectrum
-from ics.ic_file import write_cosmological_initial_conditions
+from ics.ic_file import write_cosmological_initial_conditions, write_dark_matter_initial_conditions
 from ics.swift_ic_format import write_swift_ics
 
 
@@ -36,6 +37,11 @@ def main(argv=None):
     ap.add_argument("--B-waves", type=int, default=10)
     ap.add_argument("--B-kind", default="eq39", choices=("eq39", "helical"))
     ap.add_argument("--no-radiation", action="store_true")
+    ap.add_argument("--modes-of", type=int, metavar="N_FINE",
+                    help="draw the realisation at N_FINE per side and keep its modes below this "
+                         "load's Nyquist frequency (the same phases as the N_FINE ICs of this seed)")
+    ap.add_argument("--dark-matter-only", action="store_true",
+                    help="no gas: the dark matter carries Omega_m (a gravity-only comoving box)")
     ap.add_argument("--output", required=True)
     ap.add_argument("--layout", default="swift", choices=("swift", "engine"),
                     help="SWIFT's IC format, or a snapshot of this code's layout, the IC file of "
@@ -47,17 +53,26 @@ def main(argv=None):
     cosmo = Cosmology(FLAMINGO, radiation=not args.no_radiation)
     p = ICParameters(box=args.box, n=args.n, z_start=args.z, seed=args.seed, lpt_order=args.lpt,
                      wiggles=not args.no_wiggles, B_rms_comoving_uG=args.B_rms_uG,
-                     B_waves=args.B_waves, B_kind=args.B_kind)
-    ics = make_cosmological_ics(cosmo, p)
+                     B_waves=args.B_waves, B_kind=args.B_kind, gas=not args.dark_matter_only)
+    delta_k = None
+    if args.modes_of:
+        fine = GridSpec(args.modes_of, args.box)
+        spectrum = LinearPowerSpectrum(cosmo, normalisation=p.normalisation, wiggles=p.wiggles)
+        delta_k = band_limited(fine, gaussian_field(fine, spectrum, args.seed), GridSpec(args.n, args.box))
+    ics = make_cosmological_ics(cosmo, p, delta_k=delta_k)
     # The README's commands write into runs/cosmo/output/, which a fresh checkout lacks.
     Path(args.output).parent.mkdir(parents=True, exist_ok=True)
+    dm = ics.dark_matter
     if args.layout == "swift":
         write_swift_ics(args.output, ics, cosmo)
+    elif ics.gas is None:
+        write_dark_matter_initial_conditions(args.output, args.box, dm.pos, dm.vel, dm.mass)
     else:
         write_cosmological_initial_conditions(args.output, ics)
-    print(f"wrote {args.output}: 2 x {args.n}^3, box {args.box} Mpc, z = {args.z}, "
-          f"m_gas = {ics.gas.mass[0] * 1e10:.4g} Msun, m_dm = {ics.dark_matter.mass[0] * 1e10:.4g} Msun, "
-          f"T = {ics.temperature:.2f} K ({time.perf_counter() - t0:.1f} s)")
+    gas = "" if ics.gas is None else (f"m_gas = {ics.gas.mass[0] * 1e10:.4g} Msun, "
+                                      f"T = {ics.temperature:.2f} K, ")
+    print(f"wrote {args.output}: {1 if ics.gas is None else 2} x {args.n}^3, box {args.box} Mpc, "
+          f"z = {args.z}, {gas}m_dm = {dm.mass[0] * 1e10:.4g} Msun ({time.perf_counter() - t0:.1f} s)")
     if args.check:
         P = LinearPowerSpectrum(cosmo, wiggles=not args.no_wiggles)
         print(f"sigma_8 = {P.sigma_8:.4f} (A_s = {FLAMINGO.A_s})")

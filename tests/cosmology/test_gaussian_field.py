@@ -15,7 +15,7 @@ from scipy import fft
 from cosmo_spmhd.analysis.power_spectrum import particle_power_spectrum, shell_average
 from cosmo_spmhd.cosmology.background import FLAMINGO, Cosmology
 from ics.cosmological import ICParameters, make_cosmological_ics
-from ics.gaussian_field import GridSpec, gaussian_field
+from ics.gaussian_field import GridSpec, band_limited, gaussian_field
 from ics.power_spectrum import LinearPowerSpectrum
 
 N, BOX = 32, 150.0
@@ -91,3 +91,21 @@ def test_ic_particles_carry_the_realisation(setup):
     _, P_exp, _, _ = _expected_shell_power(P, grid)
     chi = (P_part[low] / (D * D * P_exp[low]) - 1.0) / rel[low]
     assert np.abs(chi).max() < 4.0
+
+
+def test_band_limited_realisation_is_the_fine_field_low_passed(setup):
+    """The coarse field holding the fine realisation's modes equals, on the coarse grid's
+    points, the fine field with every mode at or above the coarse Nyquist frequency removed."""
+    _, P, fine = setup
+    coarse = GridSpec(N // 2, BOX)
+    dk = gaussian_field(fine, P, 5)
+    low = dk.copy()
+    h = coarse.n // 2
+    kx = np.abs(np.rint(fine.kx / fine.k_fundamental))
+    kz = np.rint(fine.kz / fine.k_fundamental)
+    low[(kx[:, None, None] >= h) | (kx[None, :, None] >= h) | (kz[None, None, :] >= h)] = 0.0
+    on_fine = fft.irfftn(low, s=(N,) * 3)[::2, ::2, ::2]
+    on_coarse = fft.irfftn(band_limited(fine, dk, coarse), s=(coarse.n,) * 3)
+    assert np.max(np.abs(on_coarse - on_fine)) < 1e-12 * np.max(np.abs(on_fine))
+    with pytest.raises(ValueError, match="share the box"):
+        band_limited(fine, dk, GridSpec(N // 2, 2 * BOX))
