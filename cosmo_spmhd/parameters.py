@@ -236,6 +236,13 @@ MHD = Section(
           "mhd/consistent_ohmic.py). Not pair-conservative: prescribed-velocity scenes with constant "
           "resistivity only.",
           choices=("brookshaw", "taylor_corrected")),
+        P("stretching_gradient", str, "linear_exact",
+          "Ours: the velocity gradient of the stretching term. 'linear_exact': the induction pass's "
+          "(MHD:corrected_gradients), exact for linear fields but O(h^2) low on a smooth mode (Roberts "
+          "flow I on the advected load: -5.2 % at 16^3, -2.4 % at 24^3). 'cubic_fit': a kernel-weighted "
+          "fit of every monomial of degree 1-3 to the neighbours' velocity differences (-0.11 % and "
+          "-0.02 %, mhd/cubic_gradient.py). Prescribed-velocity scenes only.",
+          choices=("linear_exact", "cubic_fit")),
         P("tensile_correction", bool, True,
           "Ours: subtract the B (div B) part of the Maxwell-stress force (Borve et al. 2001 monopole correction) "
           "with SWIFT's plasma-beta weight (full at beta <= 2, none at beta >= 10); evolved-velocity scenes only."),
@@ -640,6 +647,14 @@ def _taylor_ohmic_scope(get):
                          f"{get('MHD', 'resistivity')!r}); allowed here: 'brookshaw'")
 
 
+def _cubic_stretching_scope(get):
+    if get("MHD", "stretching_gradient") == "cubic_fit" and get("Scheme", "velocity") != "prescribed":
+        return Violation("MHD", "stretching_gradient",
+                         "'cubic_fit' is implemented for prescribed-velocity scenes (Scheme:velocity = "
+                         "'prescribed'), where the fitted gradient of the given flow feeds nothing back; "
+                         "allowed here: 'linear_exact'")
+
+
 def _cosmology_needs_evolved_velocity(get):
     if get("Scheme", "cosmology") and get("Scheme", "velocity") != "evolved":
         return Violation("Scheme", "cosmology",
@@ -738,6 +753,8 @@ RULES = (
          _split_terms_need_prescribed_velocity, ("Scheme", "MHD")),
     Rule("`MHD:ohmic_operator = \"taylor_corrected\"` requires `Scheme:velocity = \"prescribed\"` and "
          "`MHD:resistivity = \"constant\"`.", _taylor_ohmic_scope, ("Scheme", "MHD")),
+    Rule("`MHD:stretching_gradient = \"cubic_fit\"` requires `Scheme:velocity = \"prescribed\"`.",
+         _cubic_stretching_scope, ("Scheme", "MHD")),
     Rule("`Scheme:gravity = \"pm\"` requires `Scheme:velocity = \"evolved\"`.", _gravity_needs_evolved_velocity,
          ("Scheme",)),
     Rule("`Gravity:mesh_side_length` must be even.", _mesh_even, ("Gravity",)),

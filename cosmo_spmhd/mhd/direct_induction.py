@@ -80,7 +80,7 @@ def induction_pass(kid, gamma, pos, vel, mass, h, rho, omega, B, psi, c_h, psi_h
                    dBr_dt, dpsi_hat_dt, divB, curlB, divv, dh_dt, grad1, v_sig, diff_rate,
                    t_str, t_ded, t_ohm, t_ar, mu0, f_mag, lapB, omega_floor,
                    normalised_laplacian, volume_stretch, ohm_coef, ohmic_in_rate,
-                   ded_self, ded_pair, div_pair, dedner_in_rate, ow_eta):
+                   ded_self, ded_pair, div_pair, dedner_in_rate, ow_eta, stretch_given):
     """One gather pass; the t_* term arrays, f_mag and lapB are written only when they
     have n rows (the metrics are on).
 
@@ -130,6 +130,10 @@ def induction_pass(kid, gamma, pos, vel, mass, h, rho, omega, B, psi, c_h, psi_h
     ``dh_dt`` receives the smoothing-length rate of the continuity equation, the guess of
     the next density pass (``hydro.density.predict_smoothing_lengths``).
 
+    ``stretch_given``, when it has n rows, holds a stretching term computed apart
+    (MHD:stretching_gradient = 'cubic_fit', cubic_gradient.py) that replaces the pass's
+    own in the rates, the terms and OW at every row where it is not NaN.
+
     Runs over the rows of the pair list (a rank's owned particles); the per-particle
     inputs read at b (pos, vel, mass, h, rho, omega, B, psi) also hold the ghosts.
     """
@@ -138,6 +142,7 @@ def induction_pass(kid, gamma, pos, vel, mass, h, rho, omega, B, psi, c_h, psi_h
     store_coef = ohm_coef.shape[0] == nbr.shape[0] and nbr.shape[0] > 0
     store_ded = ded_pair.shape[0] == nbr.shape[0] and nbr.shape[0] > 0
     c_wave = 1.0 if dedner_in_rate else 0.0
+    given = stretch_given.shape[0] == n
     with_ohmic = ohmic_active(eta) or keep_terms
     for a in nb.prange(n):
         # Second-moment matrix C (symmetric) and the difference tensors of v and B.
@@ -409,6 +414,10 @@ def induction_pass(kid, gamma, pos, vel, mass, h, rho, omega, B, psi, c_h, psi_h
         sx *= inv2
         sy *= inv2
         sz *= inv2
+        if given and not np.isnan(stretch_given[a, 0]):
+            sx = stretch_given[a, 0]
+            sy = stretch_given[a, 1]
+            sz = stretch_given[a, 2]
         nrm = 1.0
         if normalised_laplacian and m2 > 0.0:
             # The Brookshaw sum of r^2/2 about the particle is 3 in the continuum; dividing by
@@ -474,14 +483,15 @@ def induction_pass(kid, gamma, pos, vel, mass, h, rho, omega, B, psi, c_h, psi_h
 
 def rates_on_load(load, B, v, *, eta=0.0, psi=None, c_h=1.0, psi_hat=None, alpha_B=0.0,
                   sigma_h=1.0, sigma_divv=0.5, sigma_p=1.0, corrected=False, mu0=1.0,
-                  omega_floor=0.0, normalised_laplacian=False, split=False) -> dict:
+                  omega_floor=0.0, normalised_laplacian=False, split=False, stretch_given=None) -> dict:
     """Every output of one induction pass over a prepared load (``particle_load.prepare_load``)
     for the field ``B`` and velocities ``v``, metric terms included, as a dict of arrays:
     the physics tests and the diagnostics under runs/ evaluate the scheme's operators with it.
     With ``split`` the Ohmic and Dedner terms are left out of the rates and their operators
     are returned instead (``ohm_coef``, ``ded_self``, ``ded_pair``, ``div_pair``). ``eta`` may
     be one resistivity per particle (MHD:resistivity = 'ow_adaptive'); the output then also
-    holds ``ow_eta`` and the unit-resistivity pair coefficients ``ohm_coef``."""
+    holds ``ow_eta`` and the unit-resistivity pair coefficients ``ohm_coef``.
+    ``stretch_given``: a stretching term computed apart, as the pass takes it."""
     n = load.pos.shape[0]
     per_particle = np.ndim(eta) > 0
     if per_particle:
@@ -512,5 +522,6 @@ def rates_on_load(load, B, v, *, eta=0.0, psi=None, c_h=1.0, psi_hat=None, alpha
                    out["dBr_dt"], out["dpsi_hat_dt"], out["divB"], out["curlB"], out["divv"], out["dh_dt"],
                    out["grad1"], out["v_sig"], out["diff_rate"], out["str"], out["ded"], out["ohm"], out["ar"],
                    mu0, out["f_mag"], out["lapB"], omega_floor, normalised_laplacian, False,
-                   *operators, out.get("ow_eta", EMPTY1))
+                   *operators, out.get("ow_eta", EMPTY1),
+                   EMPTY3 if stretch_given is None else np.ascontiguousarray(stretch_given))
     return out

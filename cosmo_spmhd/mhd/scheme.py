@@ -13,6 +13,7 @@ import numpy as np
 from ..kernels import Kernel
 from ..particles import ParticleStore
 from .consistent_ohmic import laplacian_coefficients
+from .cubic_gradient import cubic_fit_gradient, stretching_rate
 from .direct_induction import EMPTY1, EMPTY3, induction_pass
 from .fields import ADAPTIVE_RESISTIVITY_FIELDS, DIRECT_INDUCTION_FIELDS, INDUCTION_TERM_FIELDS
 from .metrics import METRIC_FIELDS
@@ -62,6 +63,9 @@ class DirectInduction:
     # Taylor term that a disordered load leaves in the Brookshaw form (consistent_ohmic.py);
     # 'brookshaw': the pair-symmetric form of the induction pass.
     ohmic_operator: str = "brookshaw"
+    # MHD:stretching_gradient = 'cubic_fit': the stretching term's velocity gradient from a
+    # weighted cubic fit (cubic_gradient.py) in place of the pass's linear-exact one.
+    stretching_gradient: str = "linear_exact"
 
     @classmethod
     def from_scene(cls, scene, keep_terms: bool = False) -> "DirectInduction":
@@ -81,7 +85,7 @@ class DirectInduction:
                    cleaning_substeps=m.cleaning_integrator == "substeps",
                    adaptive=(OWAdaptiveResistivity.from_section(m)
                              if m.resistivity == "ow_adaptive" else None),
-                   ohmic_operator=m.ohmic_operator)
+                   ohmic_operator=m.ohmic_operator, stretching_gradient=m.stretching_gradient)
 
     @property
     def fields(self):
@@ -169,6 +173,8 @@ class DirectInduction:
             terms = (EMPTY3,) * 4
             extra = (EMPTY3, EMPTY3)
         taylor = self.ohmic_operator == "taylor_corrected"
+        stretch = self._cubic_stretching(store, box, pairs) if self.stretching_gradient == "cubic_fit" \
+            else EMPTY3
         induction_pass(k.kid, k.gamma, store.pos, store.vel, store.mass, store.h, store.rho,
                        store.omega, store.B, store.psi, store.c_h, psi_hat, box, pairs.offsets,
                        pairs.nbr, 0.0 if taylor else self.resistivity(store), self.alpha_B, self.sigma_h,
@@ -179,9 +185,22 @@ class DirectInduction:
                        self.omega_floor, self.normalised_laplacian, self.volume_weighted_stretching,
                        EMPTY1 if taylor else ohm_coef, not self.super_step, *dedner_operator,
                        not self.cleaning_substeps,
-                       store.ow_eta if self.adaptive is not None else EMPTY1)
+                       store.ow_eta if self.adaptive is not None else EMPTY1, stretch)
         if taylor:
             self._taylor_ohmic(store, box, pairs, ohm_coef, keep=self.keep_terms and with_terms)
+
+    def _cubic_stretching(self, store, box, pairs) -> np.ndarray:
+        """(grad v) . B_a / rho_a with the cubic-fit gradient; NaN where the fit falls back
+        (the pass then keeps its own term there)."""
+        k = self.kernel
+        n = pairs.offsets.shape[0] - 1
+        grad = np.zeros((n, 3, 3))
+        fallback = np.zeros(n, dtype=np.int8)
+        cubic_fit_gradient(k.kid, k.gamma, store.pos, store.vel, store.h, box, pairs.offsets,
+                           pairs.nbr, grad, fallback)
+        out = stretching_rate(grad, store.B, store.rho)
+        out[fallback == 1] = np.nan
+        return out
 
     def _taylor_ohmic(self, store, box, pairs, ohm_coef, keep: bool) -> None:
         """The Ohmic term with the Taylor-corrected operator (consistent_ohmic.py), after a
