@@ -44,7 +44,7 @@ from cosmo_spmhd.analysis.power_spectrum import particle_power_spectrum  # noqa:
 from cosmo_spmhd.config import load_scene  # noqa: E402
 from cosmo_spmhd.io.snapshot import read_snapshot  # noqa: E402
 from cosmo_spmhd.io.statistics import read_statistics  # noqa: E402
-from cosmo_spmhd.particles import DARK_MATTER, GAS  # noqa: E402
+from cosmo_spmhd.particles import DARK_MATTER  # noqa: E402
 
 SCENE = HERE / "cosmo_2x64.toml"
 OUT = HERE / "output" / "bins_vs_global"
@@ -98,7 +98,8 @@ def summarise(out: Path) -> dict:
         updates_dm = float(st["updates_dm"][-1] - st["updates_dm"][0])
     else:  # the global step updates every particle on every step (no bin columns)
         n_dm = int(st["n_dm"][-1])
-        n_all = sum(len(read_snapshot(str(snaps[-1]), part_type=t).fields.get("ids", ())) for t in (GAS, DARK_MATTER))
+        header = read_snapshot(str(snaps[-1]), rows=slice(0, 0)).header
+        n_all = int(np.sum(header["NumPart_Total"].astype(np.int64)))
         updates, updates_dm = float(steps * n_all), float(steps * n_dm)
     return dict(out=out, span=span, a0=float(st["a"][0]), a1=float(st["a"][-1]),
                 updates=updates, updates_dm=updates_dm,

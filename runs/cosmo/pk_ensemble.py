@@ -38,11 +38,13 @@ import numpy as np
 
 HERE = Path(__file__).resolve().parent
 ROOT = HERE.parents[1]
-if str(ROOT) not in sys.path:
-    sys.path.insert(0, str(ROOT))
+for path in (ROOT, HERE):  # the package, and pk_vs_camb.py beside this script
+    if str(path) not in sys.path:
+        sys.path.insert(0, str(path))
 
 from cosmo_spmhd import sweep  # noqa: E402
 from cosmo_spmhd.config import load_scene  # noqa: E402
+from pk_vs_camb import main as pk_vs_camb  # noqa: E402
 
 SCENE = HERE / "dm_75.toml"
 # FLAMINGO's softening: 1/25 of the mean spacing comoving, capped at the physical value it
@@ -78,8 +80,6 @@ def one_box(seed: int, n: int, box: float, ranks: int, out_root: Path, archive: 
     out = out_root / name
     sweep.execute(sweep.Run(name, SCENE, ov, ranks=ranks), out_root, archive=archive)
     last = sorted(out.glob("snapshot_*.hdf5"))[-1]
-    from pk_vs_camb import main as pk_vs_camb
-
     pk_vs_camb(["--ics", str(ics), "--run", f"{name}={last}", "--out", str(kept)])
     for snap in out.glob("snapshot_*.hdf5"):
         snap.unlink()  # the P(k) and the records are what is kept
@@ -139,7 +139,6 @@ def main(argv=None) -> int:
     results = out_root / "report" if smoke else HERE / "results" / "pk_ensemble"
     if not args.report_only:
         out_root.mkdir(parents=True, exist_ok=True)
-        sys.path.insert(0, str(HERE))
         for seed in args.seeds:
             one_box(seed, args.n, args.box, args.ranks, out_root, archive)
     print(report(archive, results))
