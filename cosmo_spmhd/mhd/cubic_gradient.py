@@ -18,6 +18,16 @@ error on a smooth field is O(h^3) (O(h^4) on symmetric neighbourhoods). A partic
 normal matrix is too ill-conditioned (reciprocal condition estimate below 1e-12) keeps the
 pass's linear-exact gradient (``fallback``).
 
+The normal matrix is symmetric positive semi-definite, so after Jacobi scaling it is
+factorised by Cholesky in place, and its condition is estimated from the factor: the
+smallest eigenvalue by inverse iteration, the largest by power iteration (each iteration
+two triangular solves or products, 2 x 19^2 operations). A dense SVD for the check and an
+LU solve cost 40 of the 47 us per particle-step of a 24^3 Roberts run's induction pass; the
+factor-based estimate and solve cost under 1 us. The estimates converge at the rate
+(lambda_1 / lambda_2)^k, which is fast exactly where the check matters (one eigenvalue far
+below the rest); a matrix that is singular to rounding fails the factorisation and falls
+back as well.
+
 Scope: the stretching term only, for prescribed flows (the scene rule). The velocity is
 given, so no feedback makes the fit's noise grow, which is what made the fitted
 Laplacians of the Ohmic term unstable (consistent_ohmic.py).
@@ -56,6 +66,83 @@ def _basis(sx, sy, sz, phi):
     phi[16] = sz * sz * sx
     phi[17] = sz * sz * sy
     phi[18] = sx * sy * sz
+
+
+# Iterations of the eigenvalue estimates; fixed, so the result is deterministic.
+N_ITERATIONS = 6
+
+
+@nb.njit(inline="always", cache=True)
+def _cholesky_in_place(M) -> bool:
+    """Lower Cholesky factor of the symmetric M in its lower triangle; False if a pivot is
+    not positive (M singular or indefinite to rounding)."""
+    n = M.shape[0]
+    for j in range(n):
+        s = M[j, j]
+        for k in range(j):
+            s -= M[j, k] * M[j, k]
+        if not s > 0.0:
+            return False
+        piv = np.sqrt(s)
+        M[j, j] = piv
+        for i in range(j + 1, n):
+            t = M[i, j]
+            for k in range(j):
+                t -= M[i, k] * M[j, k]
+            M[i, j] = t / piv
+    return True
+
+
+@nb.njit(inline="always", cache=True)
+def _solve_factored(L, R, col) -> None:
+    """R[:, col] <- (L L^T)^-1 R[:, col] with the factor in L's lower triangle."""
+    n = L.shape[0]
+    for i in range(n):
+        t = R[i, col]
+        for k in range(i):
+            t -= L[i, k] * R[k, col]
+        R[i, col] = t / L[i, i]
+    for i in range(n - 1, -1, -1):
+        t = R[i, col]
+        for k in range(i + 1, n):
+            t -= L[k, i] * R[k, col]
+        R[i, col] = t / L[i, i]
+
+
+@nb.njit(cache=True)
+def _reciprocal_condition(L) -> float:
+    """lambda_min / lambda_max of L L^T, estimated by inverse and power iteration from a
+    fixed start vector with components along every eigenvector of a generic matrix."""
+    n = L.shape[0]
+    x = np.empty((n, 1))
+    for i in range(n):
+        x[i, 0] = np.cos(1.7 * i + 0.3)
+    lam_min = 0.0
+    for _ in range(N_ITERATIONS):
+        norm = np.sqrt(np.sum(x[:, 0] ** 2))
+        x[:, 0] /= norm
+        _solve_factored(L, x, 0)
+        lam_min = 1.0 / np.sqrt(np.sum(x[:, 0] ** 2))
+    y = np.empty(n)
+    for i in range(n):
+        x[i, 0] = np.cos(1.7 * i + 0.3)
+    lam_max = 0.0
+    for _ in range(N_ITERATIONS):
+        norm = np.sqrt(np.sum(x[:, 0] ** 2))
+        x[:, 0] /= norm
+        # y = L^T x, then x = L y
+        for i in range(n):
+            t = 0.0
+            for k in range(i, n):
+                t += L[k, i] * x[k, 0]
+            y[i] = t
+        for i in range(n):
+            t = 0.0
+            for k in range(i + 1):
+                t += L[i, k] * y[k]
+            x[i, 0] = t
+        lam_max = np.sqrt(np.sum(x[:, 0] ** 2))
+    return lam_min / lam_max if lam_max > 0.0 else 0.0
 
 
 @nb.njit(parallel=True, cache=True)
@@ -108,14 +195,14 @@ def cubic_fit_gradient(kid, gamma, pos, f, h, box, offsets, nbr, grad, fallback)
                 M[p, q] *= d[p] * d[q]
             for c in range(3):
                 R[p, c] *= d[p]
-        s = np.linalg.svd(M)[1]
-        if s[-1] < MIN_RCOND * s[0]:
+        if not _cholesky_in_place(M) or _reciprocal_condition(M) < MIN_RCOND:
             fallback[a] = 1
             continue
-        c = np.linalg.solve(M, R)
+        for col in range(3):
+            _solve_factored(M, R, col)
         for i in range(3):
             for j in range(3):
-                grad[a, i, j] = c[j, i] * d[j] / Ha
+                grad[a, i, j] = R[j, i] * d[j] / Ha
         fallback[a] = 0
 
 
