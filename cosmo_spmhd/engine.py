@@ -673,7 +673,7 @@ class Simulation:
         if self.mhd.cleaning_substeps:
             ded = (np.empty((self.store.n, 3)), np.empty((n_pairs, 3)), np.empty((n_pairs, 3)))
         self.mhd.force(view, self.box, rows, psi_hat, with_terms=with_terms, ohm_coef=coef,
-                       dedner_operator=ded)
+                       dedner_operator=ded, extend=self.domain.ghost_values)
         if self.mhd.adaptive is not None:
             # Unit-resistivity coefficients: what relax_resistivity applies a new eta to.
             self._ohmic_unit = (rows, coef)
@@ -692,6 +692,7 @@ class Simulation:
     def _ohmic_operator(self, rows, coef: np.ndarray, eta: np.ndarray | None = None):
         """The Ohmic operator of the pass just run, with its global decay-rate bound; with a
         per-particle ``eta`` (owned rows) ``coef`` holds the unit-resistivity coefficients."""
+        from .mhd.consistent_ohmic import fourth_order_bound_factor
         from .mhd.super_step import OhmicOperator, gershgorin_rows
 
         s, d = self.store, self.domain
@@ -703,8 +704,14 @@ class Simulation:
             mean_pair_coefficients(offsets, nbr, unit, d.ghost_values(eta), coef)
         rows = np.empty(s.n)
         gershgorin_rows(offsets, nbr, coef, d.extend("rho", s.rho), rows)
+        quartic = None
+        if self.mhd.fourth_order_ohmic:
+            quartic = s.ohm_quartic.copy()
+            top = self.comm.max(float(rows.max()) if s.n else 0.0)
+            rows *= fourth_order_bound_factor(quartic, top, self.mhd.eta)
         lam = self.comm.max(float(rows.max()) if s.n else 0.0)
-        return OhmicOperator(offsets, nbr, coef, s.rho.copy(), lam, d.ghost_values)
+        return OhmicOperator(offsets, nbr, coef, s.rho.copy(), lam, d.ghost_values,
+                             quartic=quartic, eta=self.mhd.eta)
 
     def relax_resistivity(self, dt: float) -> None:
         """MHD:resistivity = 'ow_adaptive': eta_a after a step dt toward its target from the

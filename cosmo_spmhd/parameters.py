@@ -233,9 +233,13 @@ MHD = Section(
           "linear-exact gradient, normalised on r^2/2 (exact for linear fields and |x|^2). On the load a "
           "prescribed flow makes, the Brookshaw form couples a smooth mode to particle-scale noise and "
           "diffuses it 8-9 % too slowly at every resolution; this form does not (docs/kinematic_results.md, "
-          "mhd/consistent_ohmic.py). Not pair-conservative: prescribed-velocity scenes with constant "
-          "resistivity only.",
-          choices=("brookshaw", "taylor_corrected")),
+          "mhd/consistent_ohmic.py). 'taylor_fourth_order': that operator L with its own h^2 error "
+          "removed by the deferred correction L f - q_a L(L f), q_a = sum_b kappa_ab r_ab^4 / 120: "
+          "the first-order shift of the Roberts eigenvalue at eta = 0.15 by the Ohmic term falls from "
+          "+0.0022 / +0.0012 to +0.0001 / +0.0000 (24^3 / 32^3 glass), at about twice the stiffness "
+          "(runs/roberts_flow/mode_shift.py). Not pair-conservative: prescribed-velocity "
+          "scenes with constant resistivity only.",
+          choices=("brookshaw", "taylor_corrected", "taylor_fourth_order")),
         P("stretching_gradient", str, "linear_exact",
           "Ours: the velocity gradient of the stretching term. 'linear_exact': the induction pass's "
           "(MHD:corrected_gradients), exact for linear fields but O(h^2) low on a smooth mode (Roberts "
@@ -634,16 +638,17 @@ def _split_terms_need_prescribed_velocity(get):
 
 
 def _taylor_ohmic_scope(get):
-    if get("MHD", "ohmic_operator") != "taylor_corrected":
+    op = get("MHD", "ohmic_operator")
+    if op not in ("taylor_corrected", "taylor_fourth_order"):
         return None
     if get("Scheme", "velocity") != "prescribed":
         return Violation("MHD", "ohmic_operator",
-                         "'taylor_corrected' is implemented for prescribed-velocity scenes (Scheme:velocity = "
+                         f"{op!r} is implemented for prescribed-velocity scenes (Scheme:velocity = "
                          "'prescribed'): it is not pair-conservative, so the Ohmic heating of an energy equation "
                          "would have no exact partner; allowed here: 'brookshaw'")
     if get("MHD", "resistivity") != "constant":
         return Violation("MHD", "ohmic_operator",
-                         f"'taylor_corrected' is implemented for MHD:resistivity = 'constant' (here "
+                         f"{op!r} is implemented for MHD:resistivity = 'constant' (here "
                          f"{get('MHD', 'resistivity')!r}); allowed here: 'brookshaw'")
 
 
@@ -751,7 +756,8 @@ RULES = (
     Rule("`MHD:diffusion_integrator = \"rkl2\"` and `MHD:cleaning_integrator = \"substeps\"` require "
          "`Scheme:velocity = \"prescribed\"`.",
          _split_terms_need_prescribed_velocity, ("Scheme", "MHD")),
-    Rule("`MHD:ohmic_operator = \"taylor_corrected\"` requires `Scheme:velocity = \"prescribed\"` and "
+    Rule("`MHD:ohmic_operator = \"taylor_corrected\"` or `\"taylor_fourth_order\"` requires "
+         "`Scheme:velocity = \"prescribed\"` and "
          "`MHD:resistivity = \"constant\"`.", _taylor_ohmic_scope, ("Scheme", "MHD")),
     Rule("`MHD:stretching_gradient = \"cubic_fit\"` requires `Scheme:velocity = \"prescribed\"`.",
          _cubic_stretching_scope, ("Scheme", "MHD")),

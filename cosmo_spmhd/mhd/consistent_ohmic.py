@@ -1,4 +1,5 @@
-"""The Taylor-corrected Ohmic operator (MHD:ohmic_operator = 'taylor_corrected').
+"""The Taylor-corrected Ohmic operator (MHD:ohmic_operator = 'taylor_corrected') and its
+fourth-order form ('taylor_fourth_order', at the end of this file).
 
 Why: on the load a prescribed flow makes (a glass advected by Roberts flow I), the
 Brookshaw Laplacian L_B f_a = n_a sum_b w_ab (f_b - f_a), w_ab = V_b (F_a + F_b) / r_ab
@@ -44,6 +45,7 @@ import numba as nb
 import numpy as np
 
 from ..kernels import kernel_terms
+from ..neighbours import min_image
 # The linear-exact gradient's matrix inverse, with the same conditioning rule (a particle
 # whose second-moment matrix is unsafe to invert falls back, here to the Brookshaw form).
 from .direct_induction import inverse_sym3
@@ -139,3 +141,47 @@ def laplacian_coefficients(kid, gamma, pos, mass, h, rho, box, offsets, nbr, row
             dx, dy, dz, r, w, wp = _pair(kid, gamma, pos, mass, h, rho, box, a, nbr[k])
             kappa[k] = nrm * w - wp * (y0 * dx + y1 * dy + y2 * dz)
             coef[k] = row_scale[a] * kappa[k]
+
+
+# The fourth-order form (MHD:ohmic_operator = 'taylor_fourth_order'). L above is exact for
+# linear fields and |x|^2, so on a smooth field its leading error is the quartic term of the
+# Taylor series, (1/24) sum_b kappa_ab (r_ba . grad)^4 f; over directions
+# <(n . grad)^4> = (grad^2)^2 / 5, so L f = Lap f + q_a Lap^2 f + O(h^4) with
+# q_a = sum_b kappa_ab r_ab^4 / 120. Lap^2 f is L(L f) to O(h^2), so
+#
+#     L4 f = L f - q_a L(L f)
+#
+# is O(h^4) on a smooth field (a deferred correction). Measured with the first-order shift
+# of the Roberts eigenvalue at eta = 0.15 (runs/roberts_flow/mode_shift.py): the Ohmic
+# term's shift falls from +0.0047 / +0.0022 / +0.0012 (16^3 / 24^3 / 32^3 glass; the h^2 of
+# L) to +0.0002 / +0.0001 / +0.0000. For a decaying mode L has eigenvalue -lambda < 0 and
+# L4 has -lambda - q lambda^2: more damped, never amplified, for the real spectrum L has
+# (measured on 10^3 and 12^3 loads: |Im| / |Re| < 0.03); the cost is a stiffer operator
+# (decay rates of the particle-scale modes up to twice those of L), which the stage count
+# of RKL2 follows. The second product needs L f at the neighbours: under MPI a ghost
+# exchange between the two products (the domain's, handed to the pass and to the RKL2
+# operator as ``extend``).
+QUARTIC_FACTOR = 1.0 / 120.0
+
+
+@nb.njit(parallel=True, cache=True)
+def quartic_moments(pos, box, offsets, nbr, kappa, out):
+    """out[a] = QUARTIC_FACTOR sum_b kappa_ab r_ab^4 over row a of the pair list."""
+    n = offsets.shape[0] - 1
+    for a in nb.prange(n):
+        s = 0.0
+        for k in range(offsets[a], offsets[a + 1]):
+            b = nbr[k]
+            dx = min_image(pos[b, 0] - pos[a, 0], box[0])
+            dy = min_image(pos[b, 1] - pos[a, 1], box[1])
+            dz = min_image(pos[b, 2] - pos[a, 2], box[2])
+            r2 = dx * dx + dy * dy + dz * dz
+            s += kappa[k] * r2 * r2
+        out[a] = QUARTIC_FACTOR * s
+
+
+def fourth_order_bound_factor(quartic: np.ndarray, top: float, eta: float) -> np.ndarray:
+    """Per row, the factor that turns the Gershgorin bound G_a of the Taylor operator (on
+    B/rho, resistivity ``eta``) into one of its fourth-order form A - (q / eta) A^2, whose
+    rows are bounded by G_a (1 + q_a max_b G_b / eta); ``top``: max_b G_b over every rank."""
+    return 1.0 + quartic * (top / eta)

@@ -73,3 +73,11 @@ ADAPTIVE_RESISTIVITY_FIELDS = (
               "artificial resistivity (OW = W / eta), from the last induction pass",
               output_dtype="f4"),
 )
+
+# MHD:ohmic_operator = 'taylor_fourth_order': the quartic moment q_a of the last pass's
+# Taylor-corrected operator, which the deferred correction L f - q L(L f) and the RKL2
+# operator built from that pass read (consistent_ohmic.py).
+FOURTH_ORDER_OHMIC_FIELDS = (
+    FieldSpec("ohm_quartic", "f8", 1, (0, 2, 0, 0, 0), 0.0, None,
+              "q_a = sum_b kappa_ab r_ab^4 / 120 of the fourth-order Ohmic operator (last pass)"),
+)

@@ -12,17 +12,21 @@ import numpy as np
 
 from ..kernels import Kernel
 from ..particles import ParticleStore
-from .consistent_ohmic import laplacian_coefficients
+from .consistent_ohmic import (fourth_order_bound_factor, laplacian_coefficients,
+                               quartic_moments)
 from .cubic_gradient import cubic_fit_gradient, stretching_rate
 from .direct_induction import EMPTY1, EMPTY3, induction_pass
-from .fields import ADAPTIVE_RESISTIVITY_FIELDS, DIRECT_INDUCTION_FIELDS, INDUCTION_TERM_FIELDS
+from .fields import (ADAPTIVE_RESISTIVITY_FIELDS, DIRECT_INDUCTION_FIELDS,
+                     FOURTH_ORDER_OHMIC_FIELDS, INDUCTION_TERM_FIELDS)
 from .metrics import METRIC_FIELDS
 from .resistivity import OWAdaptiveResistivity
-from .super_step import gershgorin_rows, ohmic_rate as ohmic_pair_rate
+from .super_step import gershgorin_rows, pair_rate
 
 _DEDNER_OFF = (EMPTY3, EMPTY3, EMPTY3)
 # dt max|lambda| the resistive criterion allows (the kick-drift-kick needs it below 1).
 DIFFUSION_STABILITY = 0.9
+# The Ohmic operators without the Brookshaw form's first-order Taylor term.
+TAYLOR_OPERATORS = ("taylor_corrected", "taylor_fourth_order")
 
 
 @dataclass(frozen=True)
@@ -61,7 +65,8 @@ class DirectInduction:
     adaptive: OWAdaptiveResistivity | None = None
     # MHD:ohmic_operator = 'taylor_corrected': the Ohmic Laplacian without the first-order
     # Taylor term that a disordered load leaves in the Brookshaw form (consistent_ohmic.py);
-    # 'brookshaw': the pair-symmetric form of the induction pass.
+    # 'brookshaw': the pair-symmetric form of the induction pass; 'taylor_fourth_order': the
+    # Taylor-corrected operator with its h^2 error removed by a deferred correction.
     ohmic_operator: str = "brookshaw"
     # MHD:stretching_gradient = 'cubic_fit': the stretching term's velocity gradient from a
     # weighted cubic fit (cubic_gradient.py) in place of the pass's linear-exact one.
@@ -91,7 +96,12 @@ class DirectInduction:
     def fields(self):
         return DIRECT_INDUCTION_FIELDS + (INDUCTION_TERM_FIELDS + METRIC_FIELDS
                                           if self.keep_terms else ()) + \
-            (ADAPTIVE_RESISTIVITY_FIELDS if self.adaptive is not None else ())
+            (ADAPTIVE_RESISTIVITY_FIELDS if self.adaptive is not None else ()) + \
+            (FOURTH_ORDER_OHMIC_FIELDS if self.fourth_order_ohmic else ())
+
+    @property
+    def fourth_order_ohmic(self) -> bool:
+        return self.ohmic_operator == "taylor_fourth_order"
 
     @property
     def resistivity_ghost_fields(self) -> tuple[str, ...]:
@@ -140,7 +150,7 @@ class DirectInduction:
 
     def force(self, store: ParticleStore, box: np.ndarray, pairs, psi_hat: np.ndarray,
               with_terms: bool = True, ohm_coef: np.ndarray | None = None,
-              dedner_operator: tuple | None = None) -> None:
+              dedner_operator: tuple | None = None, extend=None) -> None:
         """The induction pass: rates of B/rho and psi_hat, div B, curl B, <grad 1>, v_sig;
         with ``with_terms`` (and the metrics on) also the separate source terms, the
         magnetic force and the Laplacian of B, which only outputs need.
@@ -152,7 +162,9 @@ class DirectInduction:
         go to ``ohm_coef`` (one entry per pair of ``pairs``; with ``adaptive`` those of unit
         resistivity, in either integrator, and ``store.ow_eta`` is written); with
         ``cleaning_substeps`` the Dedner terms stay out and their operator goes to
-        ``dedner_operator`` = (ded_self, ded_pair, div_pair), arrays of n x 3 and (pairs) x 3."""
+        ``dedner_operator`` = (ded_self, ded_pair, div_pair), arrays of n x 3 and (pairs) x 3.
+        ``extend(owned)``: a per-particle array of the owned rows followed by the ghosts'
+        (the domain's exchange), which the fourth-order Ohmic term needs under MPI."""
         k = self.kernel
         if self.exports_ohmic_coefficients:
             if ohm_coef is None or ohm_coef.shape[0] != pairs.nbr.shape[0]:
@@ -172,7 +184,7 @@ class DirectInduction:
         else:
             terms = (EMPTY3,) * 4
             extra = (EMPTY3, EMPTY3)
-        taylor = self.ohmic_operator == "taylor_corrected"
+        taylor = self.ohmic_operator in TAYLOR_OPERATORS
         stretch = self._cubic_stretching(store, box, pairs) if self.stretching_gradient == "cubic_fit" \
             else EMPTY3
         induction_pass(k.kid, k.gamma, store.pos, store.vel, store.mass, store.h, store.rho,
@@ -187,7 +199,8 @@ class DirectInduction:
                        not self.cleaning_substeps,
                        store.ow_eta if self.adaptive is not None else EMPTY1, stretch)
         if taylor:
-            self._taylor_ohmic(store, box, pairs, ohm_coef, keep=self.keep_terms and with_terms)
+            self._taylor_ohmic(store, box, pairs, ohm_coef, keep=self.keep_terms and with_terms,
+                               extend=extend)
 
     def _cubic_stretching(self, store, box, pairs) -> np.ndarray:
         """(grad v) . B_a / rho_a with the cubic-fit gradient; NaN where the fit falls back
@@ -202,10 +215,11 @@ class DirectInduction:
         out[fallback == 1] = np.nan
         return out
 
-    def _taylor_ohmic(self, store, box, pairs, ohm_coef, keep: bool) -> None:
+    def _taylor_ohmic(self, store, box, pairs, ohm_coef, keep: bool, extend=None) -> None:
         """The Ohmic term with the Taylor-corrected operator (consistent_ohmic.py), after a
         pass run with eta = 0: into the rates and the Gershgorin rows, or as the RKL2
-        operator's coefficients; the Laplacian of B for the metrics (OW, eq. 52)."""
+        operator's coefficients; the Laplacian of B for the metrics (OW, eq. 52). The
+        fourth-order form also leaves its quartic moments in ``store.ohm_quartic``."""
         k = self.kernel
         offsets, nbr = pairs.offsets, pairs.nbr
         n = offsets.shape[0] - 1
@@ -217,19 +231,24 @@ class DirectInduction:
         fallback = np.empty(n, dtype=np.int8)
         laplacian_coefficients(k.kid, k.gamma, store.pos, store.mass, store.h, rho, box,
                                offsets, nbr, -self.eta / rho[:n], kappa, coef, fallback)
+        quartic = None
+        if self.fourth_order_ohmic:
+            quartic = store.ohm_quartic
+            quartic_moments(store.pos, box, offsets, nbr, kappa, quartic)
+        if not (keep or not self.super_step):
+            return
+        rate = pair_rate(offsets, nbr, coef, store.B, rho, quartic, self.eta, extend)
         if keep:
-            # L B = sum_b kappa_ab (B_b - B_a): the pair-rate kernel with kappa, negated.
-            lap = store.lapB
-            ohmic_pair_rate(offsets, nbr, kappa, store.B, lap)
-            np.negative(lap[:n], out=lap[:n])
-            np.multiply(lap[:n], self.eta / rho[:n, None], out=store.ind_ohmic[:n])
+            np.multiply(rate, rho[:n, None] / self.eta, out=store.lapB[:n])
+            store.ind_ohmic[:n] = rate
         if self.super_step:
             return
-        rate = np.empty((n, 3))
-        ohmic_pair_rate(offsets, nbr, coef, store.B, rate)
         store.dB_over_rho_dt[:n] += rate
         rows = np.empty(n)
         gershgorin_rows(offsets, nbr, coef, rho, rows)
+        if quartic is not None:
+            rows *= fourth_order_bound_factor(quartic[:n], float(rows.max()) if n else 0.0,
+                                              self.eta)
         store.diff_rate[:n] += rows
 
     def timestep_candidates(self, store: ParticleStore, cfl: float) -> dict[str, np.ndarray]:

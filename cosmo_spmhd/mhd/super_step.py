@@ -124,26 +124,54 @@ def gershgorin_rows(offsets, nbr, coef, rho, out):
         out[a] = s
 
 
+def pair_rate(offsets, nbr, coef, B, rho, quartic=None, eta: float = 0.0, extend=None):
+    """The Ohmic rate of B/rho, sum_b c_ab (B_a - B_b) (``ohmic_rate``) for the owned rows;
+    with ``quartic`` (the Taylor operator's coefficients c_ab = -eta kappa_ab / rho_a) its
+    fourth-order form, that minus q_a (eta / rho_a) L(L B), L B = rho_a rate_a / eta. The
+    second product reads L B at every row the list names: ``extend`` refreshes the ghosts'
+    (under MPI); without it the list must name owned rows only."""
+    n = offsets.shape[0] - 1
+    out = np.empty((n, 3))
+    ohmic_rate(offsets, nbr, coef, B, out)
+    if quartic is None:
+        return out
+    lap = out * (rho[:n, None] / eta)
+    if extend is not None:
+        lap = extend(lap)
+    elif B.shape[0] != n:
+        raise ValueError("the fourth-order Ohmic term needs L B at ghost rows: pass their "
+                         "exchange (extend), or run on one rank")
+    second = np.empty((n, 3))
+    ohmic_rate(offsets, nbr, coef, np.ascontiguousarray(lap), second)
+    out -= quartic[:n, None] * second
+    return out
+
+
 class OhmicOperator:
     """The Ohmic operator of one induction pass, frozen with its positions and pair list.
 
     ``extend(B_owned)`` returns B of the owned rows followed by the ghosts' (a ghost
     exchange under MPI, the array itself on one rank); ``lambda_max`` is the global bound
-    on the decay rates (the same on every rank, so every rank takes the same stages)."""
+    on the decay rates (the same on every rank, so every rank takes the same stages).
+    With ``quartic`` (q_a per owned row, and the constant ``eta``) the operator is the
+    fourth-order Taylor form (consistent_ohmic.py): rate - q_a (eta / rho_a) L(L B), two
+    products and two ghost refreshes per stage."""
 
-    def __init__(self, offsets, nbr, coef, rho, lambda_max: float, extend):
+    def __init__(self, offsets, nbr, coef, rho, lambda_max: float, extend, quartic=None,
+                 eta: float = 0.0):
         self.offsets = offsets
         self.nbr = nbr
         self.coef = coef
         self.rho = rho  # owned rows
         self.lambda_max = float(lambda_max)
         self.extend = extend
+        self.quartic = quartic
+        self.eta = float(eta)
 
     def rate(self, q: np.ndarray) -> np.ndarray:
         """d(B/rho)/dt of the Ohmic term for B/rho = q (owned rows)."""
-        out = np.empty_like(q)
-        ohmic_rate(self.offsets, self.nbr, self.coef, self.extend(q * self.rho[:, None]), out)
-        return out
+        return pair_rate(self.offsets, self.nbr, self.coef, self.extend(q * self.rho[:, None]),
+                         self.rho, self.quartic, self.eta, self.extend)
 
     def advance(self, q: np.ndarray, dt: float) -> tuple[np.ndarray, int]:
         """q after an RKL2 step of length dt, and the number of stages (operator products)."""

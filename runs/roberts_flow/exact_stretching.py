@@ -46,10 +46,8 @@ def use_exact_stretching(flow) -> None:
     flow's analytic gradient: rate += (B/rho) . grad v - (the pass's SPH stretching)."""
     sph_force = DirectInduction.force
 
-    def force(self, store, box, pairs, psi_hat, with_terms=True, ohm_coef=None,
-              dedner_operator=None):
-        sph_force(self, store, box, pairs, psi_hat, with_terms=True, ohm_coef=ohm_coef,
-                  dedner_operator=dedner_operator)
+    def force(self, store, box, pairs, psi_hat, with_terms=True, **kw):
+        sph_force(self, store, box, pairs, psi_hat, with_terms=True, **kw)
         n = pairs.offsets.shape[0] - 1
         b = store.B[:n] / store.rho[:n, None]
         exact = np.einsum("aij,aj->ai", flow.velocity_gradient(store.pos[:n]), b)

@@ -103,6 +103,15 @@ def roberts_super_stepped(tmp_path_factory):
                           'cleaning_integrator = "substeps"\n')
 
 
+@pytest.fixture(scope="module", params=["explicit", "rkl2"])
+def roberts_fourth_order(tmp_path_factory, request):
+    return _reference(tmp_path_factory, f"roberts_fourth_{request.param}", n=12, t_end=0.5,
+                      snap_dt=0.25, flow="roberts", field="beltrami",
+                      mhd='resistive_eta = 0.5\nohmic_operator = "taylor_fourth_order"\n'
+                          'stretching_gradient = "cubic_fit"\n'
+                          f'diffusion_integrator = "{request.param}"\n')
+
+
 def _ok(proc, verdict):
     assert proc.returncode == 0 and verdict is not None, proc.stdout + proc.stderr
 
@@ -156,6 +165,18 @@ def test_two_ranks_reproduce_the_serial_run_with_super_stepped_diffusion(roberts
     stats = read_statistics(ref / "statistics.txt")
     assert stats["diffusion_stages"][-1] > 4 * stats["step"][-1]
     assert stats["cleaning_substeps"][-1] >= 3 * stats["step"][-1]
+    proc, v, _ = _launch(2, "compare", str(scene), str(scene.parent / "two"), str(ref),
+                         str(ref / "snapshot_0001.hdf5"))
+    _ok(proc, v)
+    assert v["bitwise"] and v["files_identical"] and v["statistics_identical"], v["diffs"]
+    assert v["restart_bitwise"]
+
+
+def test_two_ranks_reproduce_the_serial_run_with_the_fourth_order_ohmic_term(roberts_fourth_order):
+    """MHD:ohmic_operator = 'taylor_fourth_order' (its second operator product reads L B at
+    the ghosts, exchanged between the products, in the pass and in the RKL2 stages) and the
+    cubic-fit stretching: bitwise the serial run, restart included."""
+    scene, ref = roberts_fourth_order
     proc, v, _ = _launch(2, "compare", str(scene), str(scene.parent / "two"), str(ref),
                          str(ref / "snapshot_0001.hdf5"))
     _ok(proc, v)

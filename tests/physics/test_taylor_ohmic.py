@@ -2,12 +2,15 @@
 mhd/consistent_ohmic.py): exact for linear fields and |x|^2 on any load, accurate
 pointwise on a disordered one where the Brookshaw form is not, a mode that decays at the
 operator's own rate (no noise-driven slow-down), a stable spectrum inside its Gershgorin
-bound, and the same term in the explicit and the RKL2 integrators."""
+bound, and the same term in the explicit and the RKL2 integrators. Its fourth-order form
+('taylor_fourth_order'): the smooth mode's diffusion error O(h^4) where L's is O(h^2), a
+stable spectrum inside its own bound."""
 import numpy as np
 import pytest
 from scipy.linalg import expm
 
-from cosmo_spmhd.mhd.consistent_ohmic import laplacian_coefficients
+from cosmo_spmhd.mhd.consistent_ohmic import (fourth_order_bound_factor, laplacian_coefficients,
+                                              quartic_moments)
 from cosmo_spmhd.mhd.direct_induction import rates_on_load
 from cosmo_spmhd.mhd.super_step import gershgorin_rows, ohmic_rate
 from ics.magnetic import beltrami
@@ -120,3 +123,58 @@ def test_spectrum_stable_and_inside_the_gershgorin_bound(load):
     gershgorin_rows(load.pairs.offsets, load.pairs.nbr, coef, rho, rows)
     assert lam.real.max() < 1e-9 * rows.max()
     assert np.abs(lam).max() <= rows.max() * (1 + 1e-12)
+
+
+def _quartic(load, kappa):
+    q = np.empty(load.pos.shape[0])
+    quartic_moments(load.pos, load.box, load.pairs.offsets, load.pairs.nbr, kappa, q)
+    return q
+
+
+def _mode_diffusion_errors(load):
+    """Relative error of the k = 1 Beltrami mode's diffusion rate (volume-weighted
+    projection of the operator on the mode) under L and under L - q L(L)."""
+    kappa, _ = _kappa(load)
+    q = _quartic(load, kappa)
+    off, nbr = load.pairs.offsets, load.pairs.nbr
+    B = beltrami(load.pos, 1.0, 1.0)
+    first = np.empty_like(B)
+    ohmic_rate(off, nbr, -kappa, B, first)                 # L B
+    second = np.empty_like(B)
+    ohmic_rate(off, nbr, -kappa, first, second)            # L (L B)
+    V = load.volume[:, None]
+    norm = -(V * B * B).sum()                              # the exact -k^2 |B|^2, k = 1
+    return ((V * first * B).sum() / norm - 1.0,
+            (V * (first - q[:, None] * second) * B).sum() / norm - 1.0)
+
+
+def test_fourth_order_form_diffuses_a_smooth_mode_with_an_h4_error(load):
+    """L's error on the smooth mode is O(h^2): -5.6 % at 8^3 and -1.5 % at 16^3 on these
+    loads (ratio 3.9); the deferred correction leaves -0.35 % and -0.015 % (ratio 23)."""
+    coarse = _mode_diffusion_errors(load)
+    fine = _mode_diffusion_errors(disordered_load(16, seed=3))
+    for l2, l4 in (coarse, fine):
+        assert l2 < 0.0
+        assert abs(l4) < 0.1 * abs(l2)
+    assert 3.0 < coarse[0] / fine[0] < 5.0
+    assert abs(coarse[1] / fine[1]) > 10.0
+
+
+def test_fourth_order_spectrum_stable_and_inside_its_bound(load):
+    """A - (q / eta) A^2 with A the Taylor operator on b = B / rho: every decay rate >= 0,
+    and |lambda| below the Gershgorin rows the explicit step and RKL2 use
+    (``fourth_order_bound_factor``)."""
+    kappa, _ = _kappa(load)
+    q = _quartic(load, kappa)
+    rho = load.rho
+    a, _ = _separations(load)
+    L = _matrix(load, kappa)
+    A4 = np.diag(1.0 / rho) @ (L - q[:, None] * (L @ L)) @ np.diag(rho)
+    lam = np.linalg.eigvals(A4)
+    rows = np.empty(rho.shape[0])
+    gershgorin_rows(load.pairs.offsets, load.pairs.nbr, -kappa / rho[a], rho, rows)
+    bound = rows * fourth_order_bound_factor(q, float(rows.max()), 1.0)
+    assert lam.real.max() < 1e-9 * bound.max()
+    assert np.abs(lam).max() <= bound.max() * (1 + 1e-12)
+    # stiffer than L, as the stage count of RKL2 must follow
+    assert np.abs(lam).max() > np.abs(np.linalg.eigvals(np.diag(1.0 / rho) @ L @ np.diag(rho))).max()

@@ -284,17 +284,11 @@ def test_extreme_resistivities_stay_stable(tmp_path, eta):
         assert np.all(s["divB_rel_rms"] < 1.0) and np.all(s["R0c_gt1"] < 0.05)
 
 
-def test_taylor_corrected_ohmic_term_through_both_integrators(tmp_path):
-    """MHD:ohmic_operator = 'taylor_corrected' in a run: the k = 1 Beltrami field without
-    flow on a perturbed lattice decays at the same rate whether the term is kicked
-    explicitly or integrated by RKL2 stages from the exported pair coefficients, and at
-    least as close to eta k^2 as under the Brookshaw form."""
-    eta = 0.5
+def _beltrami_decay_rates(tmp_path, eta: float, configs: dict) -> dict:
+    """Decay rate over [0.2, 1] of the k = 1 Beltrami field without flow on a perturbed 12^3
+    lattice, per named list of overrides."""
     rates = {}
-    for name, over in {"taylor": ["MHD:ohmic_operator=taylor_corrected"],
-                       "taylor_rkl2": ["MHD:ohmic_operator=taylor_corrected",
-                                       "MHD:diffusion_integrator=rkl2"],
-                       "brookshaw": []}.items():
+    for name, over in configs.items():
         out = tmp_path / name
         s = scene(eta=eta, v0=1e-9, w0=1e-9, t_end=1.0, n=12,
                   overrides=["InitialConditions:particle_load=perturbed_lattice", *over])
@@ -302,8 +296,36 @@ def test_taylor_corrected_ohmic_term_through_both_integrators(tmp_path):
         g = growth_from_output(out, (0.2, 1.0))
         assert g.delta_gamma < 1e-3
         rates[name] = g.gamma
+    return rates
+
+
+def test_taylor_corrected_ohmic_term_through_both_integrators(tmp_path):
+    """MHD:ohmic_operator = 'taylor_corrected' in a run: the k = 1 Beltrami field without
+    flow on a perturbed lattice decays at the same rate whether the term is kicked
+    explicitly or integrated by RKL2 stages from the exported pair coefficients, and at
+    least as close to eta k^2 as under the Brookshaw form."""
+    eta = 0.5
+    rates = _beltrami_decay_rates(tmp_path, eta, {
+        "taylor": ["MHD:ohmic_operator=taylor_corrected"],
+        "taylor_rkl2": ["MHD:ohmic_operator=taylor_corrected", "MHD:diffusion_integrator=rkl2"],
+        "brookshaw": []})
     assert rates["taylor_rkl2"] == pytest.approx(rates["taylor"], abs=2e-3 * eta)
     assert abs(rates["taylor"] + eta) <= abs(rates["brookshaw"] + eta) + 1e-3 * eta
+
+
+def test_fourth_order_ohmic_term_through_both_integrators(tmp_path):
+    """MHD:ohmic_operator = 'taylor_fourth_order' in a run: the k = 1 Beltrami field without
+    flow on a perturbed 12^3 lattice decays at the same rate kicked explicitly and by RKL2
+    stages (two operator products per stage), closer to eta k^2 than under the
+    Taylor-corrected form."""
+    eta = 0.5
+    rates = _beltrami_decay_rates(tmp_path, eta, {
+        "taylor": ["MHD:ohmic_operator=taylor_corrected"],
+        "fourth": ["MHD:ohmic_operator=taylor_fourth_order"],
+        "fourth_rkl2": ["MHD:ohmic_operator=taylor_fourth_order", "MHD:diffusion_integrator=rkl2"]})
+    assert rates["fourth_rkl2"] == pytest.approx(rates["fourth"], abs=2e-3 * eta)
+    assert abs(rates["fourth"] + eta) < abs(rates["taylor"] + eta)
+
 
 
 def test_cubic_fit_stretching_in_the_engine_pass(tmp_path):
