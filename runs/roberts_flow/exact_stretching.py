@@ -29,6 +29,7 @@ from pathlib import Path
 
 import numpy as np
 
+from cosmo_spmhd.analysis.reference import roberts_beltrami_window_growth
 from cosmo_spmhd.config import load_scene
 from cosmo_spmhd.engine import Simulation
 from cosmo_spmhd.mhd.scheme import DirectInduction
@@ -105,18 +106,28 @@ def main(argv=None) -> int:
                                 str(n), "--variants", v, "--tag", a.tag]
                                + (["--set", *a.set] if a.set else []), check=True)
     exact_rate = roberts_growth_rate(a.eta)
+    # What the exact evolution of the Beltrami seed gives over the same window (eq. 42 on
+    # its B_rms every 0.05): the seed's other modes have not all decayed by t = 15.
+    window_rate = roberts_beltrami_window_growth(a.eta, WINDOW)
     lines = [f"# Roberts flow I, eta = {a.eta:g} (exact rate {exact_rate:.5f}): SPH against "
              "analytic stretching, window [15, 40]", "",
              f"Command: `python runs/roberts_flow/exact_stretching.py --eta {a.eta:g}"
+             + (f" --n {' '.join(map(str, a.n))}" if a.n != [24, 32] else "")
+             + (f" --variants {' '.join(a.variants)}" if a.variants != ["sph", "exact"] else "")
              + (f" --set {' '.join(a.set)} --tag {a.tag}" if a.set else "") + "`; scene "
              "roberts_beltrami.toml.", "",
-             "| stretching | N | gamma | +/- (eq. 42) | gamma - exact | steps | wall s | <R0> | <OW> |",
-             "|---|---|---|---|---|---|---|---|---|"]
+             f"gamma - exact: against the eigenvalue {exact_rate:.5f}; gamma - window: against "
+             f"{window_rate:.5f}, what the exact evolution of the seed gives over the window "
+             "(`analysis.reference.roberts_beltrami_window_growth`).", "",
+             "| stretching | N | gamma | +/- (eq. 42) | gamma - exact | gamma - window | steps | "
+             "wall s | <R0> | <OW> |",
+             "|---|---|---|---|---|---|---|---|---|---|"]
     for kept in sorted(archive.glob("*/record.json")):
         r = json.loads(kept.read_text())
         n = next(o.split("=")[1] for o in r["overrides"] if o.startswith("InitialConditions:n_side"))
         lines.append(f"| {'analytic' if r['exact_stretching'] else 'SPH'} | {n}^3 | {r['gamma']:.5f} | "
-                     f"{r['delta']:.5f} | {r['gamma'] - exact_rate:+.5f} | {r['steps']} | "
+                     f"{r['delta']:.5f} | {r['gamma'] - exact_rate:+.5f} | "
+                     f"{r['gamma'] - window_rate:+.5f} | {r['steps']} | "
                      f"{r['wall']:.0f} | {r['R0']:.3g} | {r['OW']:.3g} |")
     report.mkdir(parents=True, exist_ok=True)
     (report / "report.md").write_text("\n".join(lines) + "\n")
