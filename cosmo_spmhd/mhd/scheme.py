@@ -184,7 +184,8 @@ class DirectInduction:
         else:
             terms = (EMPTY3,) * 4
             extra = (EMPTY3, EMPTY3)
-        taylor = self.ohmic_operator in TAYLOR_OPERATORS
+        # With eta = 0 there is no Ohmic term: the pass's own (zero) one stands.
+        taylor = self.ohmic_operator in TAYLOR_OPERATORS and self.eta > 0.0
         stretch = self._cubic_stretching(store, box, pairs) if self.stretching_gradient == "cubic_fit" \
             else EMPTY3
         induction_pass(k.kid, k.gamma, store.pos, store.vel, store.mass, store.h, store.rho,

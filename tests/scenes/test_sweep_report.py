@@ -3,6 +3,7 @@ an uninterrupted run, finished runs are never redone, the report carries each ru
 its error against the exact reference, and a run that stops (runaway time step) is reported
 as unstable with its diagnostic."""
 import json
+import math
 from pathlib import Path
 
 import numpy as np
@@ -64,8 +65,9 @@ workers = 1
     assert len(row) == 1
     measured, reference, rel = (float(x) for x in row[0].split("|")[2:5])
     assert reference == 0.1005  # the exact eigenvalue, printed to 4 digits
-    # The table rounds to 4 significant digits.
-    assert abs(rel - abs(measured - 0.1005) / 0.1005) < 2e-3
+    # The table rounds gamma to 4 significant digits and the relative error to 3.
+    tol = 0.5 * 10.0 ** (math.floor(math.log10(rel)) - 2) + 0.5e-4 / 0.1005
+    assert abs(rel - abs(measured - 0.1005) / 0.1005) <= tol
     steps = sum(i["step_end"] - i["step_begin"] for i in inv)
     assert f"| {steps} |" in row[0]
     assert "| yes | cfl (" in row[0]
