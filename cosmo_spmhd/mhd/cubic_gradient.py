@@ -109,14 +109,20 @@ def _solve_factored(L, R, col) -> None:
         R[i, col] = t / L[i, i]
 
 
+@nb.njit(inline="always", cache=True)
+def _start_vector(x) -> None:
+    """The fixed start of both iterations (deterministic, generic in direction)."""
+    for i in range(x.shape[0]):
+        x[i, 0] = np.cos(1.7 * i + 0.3)
+
+
 @nb.njit(cache=True)
 def _reciprocal_condition(L) -> float:
     """lambda_min / lambda_max of L L^T, estimated by inverse and power iteration from a
     fixed start vector with components along every eigenvector of a generic matrix."""
     n = L.shape[0]
     x = np.empty((n, 1))
-    for i in range(n):
-        x[i, 0] = np.cos(1.7 * i + 0.3)
+    _start_vector(x)
     lam_min = 0.0
     for _ in range(N_ITERATIONS):
         norm = np.sqrt(np.sum(x[:, 0] ** 2))
@@ -124,8 +130,7 @@ def _reciprocal_condition(L) -> float:
         _solve_factored(L, x, 0)
         lam_min = 1.0 / np.sqrt(np.sum(x[:, 0] ** 2))
     y = np.empty(n)
-    for i in range(n):
-        x[i, 0] = np.cos(1.7 * i + 0.3)
+    _start_vector(x)
     lam_max = 0.0
     for _ in range(N_ITERATIONS):
         norm = np.sqrt(np.sum(x[:, 0] ** 2))
