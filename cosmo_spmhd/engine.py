@@ -10,7 +10,8 @@ scene (hydro none, prescribed velocity) it is
     Y <- Y + dt/2 R                 (second half kick)
 
 which for the linear induction equation is Heun's second-order method with one
-force evaluation per step. No momentum or energy equation runs in these scenes.
+force evaluation per step. With ``PrescribedVelocity:density = 'lagrangian'`` the density
+pass runs at the start only: every particle keeps its rho and h (``hydro/none.py``). No momentum or energy equation runs in these scenes.
 Modules a scene does not enable are not constructed, so they cost nothing: an
 evolved-velocity scene (hydro 'sphenix') takes its step from ``evolved.py``, and a
 kinematic scene never imports the hydro force pass.
@@ -180,6 +181,9 @@ class Simulation:
             # (MHD:diffusion_integrator = 'rkl2', MHD:cleaning_integrator = 'substeps'), and
             # its pairs with their unit Ohmic coefficients (MHD:resistivity = 'ow_adaptive').
             self._ohmic = self._cleaning = self._ohmic_unit = None
+            # PrescribedVelocity:density = 'lagrangian': rho and h are held once the first
+            # density pass (or the restart file) has set them.
+            self._density_held = False
             if self.has_gas:
                 sph = scene["SPH"]
                 self.kernel = Kernel.from_name(sph.kernel)
@@ -472,7 +476,11 @@ class Simulation:
             self.restore_pair_list()
             return
         self.rebuild()
-        self.density_pass()
+        if first or not self.hydro.lagrangian:
+            self.density_pass()
+        if self.hydro.lagrangian:
+            self.hydro.hold(self.store)
+            self._density_held = True
         if first:
             self._initial_field()
         if self.evolved:
@@ -640,6 +648,8 @@ class Simulation:
         built; if some h outgrew the list it rebuilds and redoes the pass, on every rank.
         Returns ``passengers`` (as for ``rebuild``) in the order of any rebuild."""
         passengers = dict(passengers or {})
+        if self._density_held:
+            return passengers
         for _ in range(4):
             s = self.store
             view = self.domain.view(s, self.hydro.ghost_fields)
@@ -822,7 +832,8 @@ class Simulation:
         with timed("drift"):
             drift_midpoint(self.flow.fid, self.flow.coeffs, s.pos, dt, self.box)
             self.pairs.note_flow_drift(dt, self.flow.gradient_bound())
-            predict_smoothing_lengths(s.h, s.dh_dt, dt)
+            if not self._density_held:
+                predict_smoothing_lengths(s.h, s.dh_dt, dt)
         st.time += dt
         st.step += 1
         predicted = self.neighbours_and_density(predicted)

@@ -343,6 +343,13 @@ PRESCRIBED_VELOCITY = Section(
         P("v0", float, 1.0, "Ours: Roberts flow: amplitude of the x and y velocity components.", unit="L T^-1"),
         P("w0", float, 1.4142135623730951, "Ours: Roberts flow: amplitude of the z velocity component.", unit="L T^-1"),
         P("k0", float, 1.0, "Ours: wavenumber of the flow.", unit="L^-1", min=0.0, min_exclusive=True),
+        P("density", str, "summation",
+          "Ours: the gas density of a prescribed flow. 'summation': rho and h from the density pass at every "
+          "step (eq. 8). 'lagrangian': the pass runs once, at the start, and every particle keeps its rho and h, "
+          "which the continuity equation conserves along trajectories of these solenoidal flows; the advected "
+          "arrangement's summation-density scatter then enters neither B = rho (B/rho) nor the supports, the "
+          "grad-h factor is 1 and the reported neighbour number is the first pass's.",
+          choices=("summation", "lagrangian")),
         P("A", float, 0.5773502691896258, "Ours: ABC flow: amplitude A.", unit="L T^-1"),
         P("B", float, 0.5773502691896258, "Ours: ABC flow: amplitude B.", unit="L T^-1"),
         P("C", float, 0.5773502691896258, "Ours: ABC flow: amplitude C.", unit="L T^-1"),

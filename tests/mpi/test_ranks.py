@@ -70,13 +70,17 @@ def _launch(n: int, *args: str, module: str = "tests.mpi.rank_checks"
     return proc, verdict, wall
 
 
-def _reference(tmp_path_factory, name: str, mhd: str = "", **fmt) -> tuple[Path, Path]:
+def _reference(tmp_path_factory, name: str, mhd: str = "", flow_keys: str = "",
+               **fmt) -> tuple[Path, Path]:
     """The serial run of a scene (this process; it also warms numba's cache); ``mhd`` holds
-    lines that replace the scene's resistivity."""
+    lines that replace the scene's resistivity, ``flow_keys`` lines added to its
+    [PrescribedVelocity]."""
     d = tmp_path_factory.mktemp(name)
     text = SCENE.format(**fmt)
     if mhd:
         text = text.replace("resistive_eta = 0.1\n", mhd)
+    if flow_keys:
+        text = text.replace("[PrescribedVelocity]\n", "[PrescribedVelocity]\n" + flow_keys)
     (d / "scene.toml").write_text(text)
     Simulation(load_scene_text(text, name=str(d / "scene.toml")), d / "serial",
                comm=SerialComm(), log=lambda *a: None).run()
@@ -93,6 +97,12 @@ def roberts(tmp_path_factory):
 def abc(tmp_path_factory):
     return _reference(tmp_path_factory, "abc", flow="abc", field="random_potential", n=12,
                       t_end=2.0, snap_dt=1.0)
+
+
+@pytest.fixture(scope="module")
+def abc_lagrangian(tmp_path_factory):
+    return _reference(tmp_path_factory, "abc_lagrangian", flow="abc", field="random_potential",
+                      n=12, t_end=2.0, snap_dt=1.0, flow_keys='density = "lagrangian"\n')
 
 
 @pytest.fixture(scope="module")
@@ -153,6 +163,18 @@ def test_two_ranks_with_migration_and_a_random_seed_field(abc):
     _ok(proc, v)
     assert v["migrated"] > 0 and v["ids_conserved"]
     assert v["bitwise"] and v["files_identical"] and v["statistics_identical"], v["diffs"]
+
+
+def test_two_ranks_reproduce_the_serial_run_with_a_lagrangian_density(abc_lagrangian):
+    """PrescribedVelocity:density = 'lagrangian': the held rho and h migrate with their
+    particles and reach the ghosts from the store; bitwise the serial run, restart included."""
+    scene, ref = abc_lagrangian
+    proc, v, _ = _launch(2, "compare", str(scene), str(scene.parent / "two"), str(ref),
+                         str(ref / "snapshot_0001.hdf5"))
+    _ok(proc, v)
+    assert v["migrated"] > 0 and v["ids_conserved"]
+    assert v["bitwise"] and v["files_identical"] and v["statistics_identical"], v["diffs"]
+    assert v["restart_bitwise"]
 
 
 def test_two_ranks_reproduce_the_serial_run_with_super_stepped_diffusion(roberts_super_stepped):

@@ -353,3 +353,46 @@ def test_cubic_fit_stretching_in_the_engine_pass(tmp_path):
     with pytest.raises(SceneError, match="stretching_gradient"):
         load_scene(Path(__file__).resolve().parents[2] / "runs" / "mhd_tests" / "brio_wu.toml",
                    overrides=["MHD:stretching_gradient=cubic_fit"])
+
+
+def test_lagrangian_density_is_the_continuity_equation_s_solution(tmp_path):
+    """PrescribedVelocity:density = 'lagrangian'. Roberts flow is solenoidal, so continuity
+    gives rho_a(t) = rho_a(0) along each trajectory: after 2 time units (12^3 lattice) every
+    particle's rho and h are the first pass's, bitwise, the grad-h factor is 1, and the field
+    is B = rho (B/rho) with that rho. The summation density of the same advected lattice
+    meanwhile scatters by 39 % (mean up 31 %), which is what the option keeps out of the
+    field. A restart from the mid-run snapshot reads rho and h back (state, in double
+    precision) and ends as the continued run does."""
+    base = dict(t_end=2.0, snap_dt=1.0, n=12)
+    lagr = ["PrescribedVelocity:density=lagrangian"]
+    runs = {}
+    for name, over in (("summation", []), ("lagrangian", lagr)):
+        Simulation(scene(overrides=over, **base), tmp_path / name, log=lambda *a: None).run()
+        runs[name] = [read_snapshot(p) for p in sorted((tmp_path / name).glob("snapshot_*.hdf5"))]
+
+    def by_id(snap, field):
+        return snap.fields[field][np.argsort(snap.fields["ids"])]
+
+    first, last = runs["lagrangian"][0], runs["lagrangian"][-1]
+    assert last.header["Time"] == pytest.approx(2.0)
+    for f in ("rho", "h"):
+        assert np.array_equal(by_id(first, f), by_id(last, f))
+    assert np.all(last.fields["omega"] == 1.0)
+    # B is the last pass's, from the predicted B/rho: equal to the step's prediction error.
+    B_expected = last.fields["rho"][:, None] * last.fields["B_over_rho"]
+    miss = np.linalg.norm(last.fields["B"] - B_expected, axis=1)
+    assert np.max(miss / np.linalg.norm(B_expected, axis=1)) < 1e-3
+    s0, s1 = runs["summation"][0], runs["summation"][-1]
+    # The same first pass (the summation run writes rho in single precision).
+    assert np.array_equal(by_id(s0, "rho"), by_id(first, "rho").astype(np.float32))
+    drift = np.std(s1.fields["rho"]) / np.mean(s1.fields["rho"])
+    assert drift > 0.2
+
+    part = tmp_path / "restarted"
+    Simulation(scene(overrides=lagr, t_end=1.0, snap_dt=1.0, n=12), part, log=lambda *a: None).run()
+    mid = sorted(part.glob("snapshot_*.hdf5"))[-1]
+    Simulation(scene(overrides=lagr, **base), part, restart=str(mid), log=lambda *a: None).run()
+    end = read_snapshot(sorted(part.glob("snapshot_*.hdf5"))[-1])
+    assert np.array_equal(by_id(end, "rho"), by_id(last, "rho"))
+    # The restart rebuilds its list, so sums run in another order: round-off only.
+    assert np.allclose(by_id(end, "B_over_rho"), by_id(last, "B_over_rho"), rtol=1e-9, atol=1e-20)
