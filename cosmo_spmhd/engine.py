@@ -11,7 +11,8 @@ scene (hydro none, prescribed velocity) it is
 
 which for the linear induction equation is Heun's second-order method with one
 force evaluation per step. With ``PrescribedVelocity:density = 'lagrangian'`` the density
-pass runs at the start only: every particle keeps its rho and h (``hydro/none.py``). No momentum or energy equation runs in these scenes.
+pass runs at the start only: every particle keeps its rho and h (``hydro/none.py``). No
+momentum or energy equation runs in these scenes.
 Modules a scene does not enable are not constructed, so they cost nothing: an
 evolved-velocity scene (hydro 'sphenix') takes its step from ``evolved.py``, and a
 kinematic scene never imports the hydro force pass.
@@ -181,9 +182,6 @@ class Simulation:
             # (MHD:diffusion_integrator = 'rkl2', MHD:cleaning_integrator = 'substeps'), and
             # its pairs with their unit Ohmic coefficients (MHD:resistivity = 'ow_adaptive').
             self._ohmic = self._cleaning = self._ohmic_unit = None
-            # PrescribedVelocity:density = 'lagrangian': rho and h are held once the first
-            # density pass (or the restart file) has set them.
-            self._density_held = False
             if self.has_gas:
                 sph = scene["SPH"]
                 self.kernel = Kernel.from_name(sph.kernel)
@@ -480,7 +478,6 @@ class Simulation:
             self.density_pass()
         if self.hydro.lagrangian:
             self.hydro.hold(self.store)
-            self._density_held = True
         if first:
             self._initial_field()
         if self.evolved:
@@ -648,8 +645,6 @@ class Simulation:
         built; if some h outgrew the list it rebuilds and redoes the pass, on every rank.
         Returns ``passengers`` (as for ``rebuild``) in the order of any rebuild."""
         passengers = dict(passengers or {})
-        if self._density_held:
-            return passengers
         for _ in range(4):
             s = self.store
             view = self.domain.view(s, self.hydro.ghost_fields)
@@ -832,7 +827,7 @@ class Simulation:
         with timed("drift"):
             drift_midpoint(self.flow.fid, self.flow.coeffs, s.pos, dt, self.box)
             self.pairs.note_flow_drift(dt, self.flow.gradient_bound())
-            if not self._density_held:
+            if not self.hydro.lagrangian:
                 predict_smoothing_lengths(s.h, s.dh_dt, dt)
         st.time += dt
         st.step += 1
@@ -857,8 +852,11 @@ class Simulation:
     def neighbours_and_density(self, predicted: dict) -> dict:
         """After a drift: the pair list (rebuilt, with migration and re-sorting, if it no
         longer covers every support on some rank; the ``predicted`` arrays travel with
-        their particles), then the density pass. Returns ``predicted`` in the new order."""
+        their particles), then the density pass (none under a Lagrangian density, whose rho
+        and h are held). Returns ``predicted`` in the new order."""
         predicted, dmax = self.refresh_pair_list(predicted)
+        if self.hydro.lagrangian:
+            return predicted
         return self.density_pass(dmax, predicted)
 
     def refresh_pair_list(self, predicted: dict) -> tuple[dict, float]:

@@ -24,24 +24,23 @@ import argparse
 import math
 from pathlib import Path
 
-import h5py
 import numpy as np
 
+from cosmo_spmhd.io.snapshot import read_snapshot
 from cosmo_spmhd.reference_solver import roberts_leading_mode
 
-TERMS = ("Stretching", "Ohmic", "Dedner", "ArtificialResistivity")
+# Each term's column name and its store field (mhd/fields.py).
+TERMS = {"Stretching": "ind_stretching", "Ohmic": "ind_ohmic", "Dedner": "ind_dedner",
+         "ArtificialResistivity": "ind_artificial"}
 
 
 def snapshot_budget(path: Path) -> dict:
-    with h5py.File(path, "r") as f:
-        t = float(np.atleast_1d(f["Header"].attrs["Time"])[0])
-        box = np.atleast_1d(f["Header"].attrs["BoxSize"]).astype(float)
-        g = f["PartType0"]
-        m = g["Masses"][:]
-        rho = g["Densities"][:]
-        B = g["MagneticFluxDensities"][:].astype(float)
-        b = g["MagneticFluxDensitiesOverDensities"][:]
-        terms = {k: g[f"Induction{k}Terms"][:].astype(float) for k in TERMS}
+    snap = read_snapshot(path)
+    f = snap.fields
+    t, box = snap.time, snap.box_size
+    m, rho, b = f["mass"], f["rho"], f["B_over_rho"]
+    B = f["B"].astype(float)
+    terms = {k: f[name].astype(float) for k, name in TERMS.items()}
     rho0 = m.sum() / np.prod(box)
     V = m / rho
     energy = np.sum(m * np.sum(b * b, axis=1))
