@@ -52,15 +52,22 @@ from .direct_induction import inverse_sym3
 
 
 @nb.njit(inline="always", cache=True)
-def _pair(kid, gamma, pos, mass, h, rho, box, a, b):
-    """(dx, dy, dz) = x_b - x_a (nearest image), r, and the weights w = V_b (F_a + F_b) / r,
-    w' = V_b F_a / r (F = -dW/dr); r = 0 or outside both supports gives zero weights."""
+def _separation(pos, box, a, b):
+    """x_b - x_a, nearest image."""
     dx = pos[b, 0] - pos[a, 0]
     dy = pos[b, 1] - pos[a, 1]
     dz = pos[b, 2] - pos[a, 2]
     dx -= box[0] * np.rint(dx / box[0])
     dy -= box[1] * np.rint(dy / box[1])
     dz -= box[2] * np.rint(dz / box[2])
+    return dx, dy, dz
+
+
+@nb.njit(inline="always", cache=True)
+def _pair(kid, gamma, pos, mass, h, rho, box, a, b):
+    """(dx, dy, dz) = x_b - x_a (nearest image), r, and the weights w = V_b (F_a + F_b) / r,
+    w' = V_b F_a / r (F = -dW/dr); r = 0 or outside both supports gives zero weights."""
+    dx, dy, dz = _separation(pos, box, a, b)
     r = np.sqrt(dx * dx + dy * dy + dz * dz)
     Ha = gamma * h[a]
     Hb = gamma * h[b]
@@ -96,6 +103,9 @@ def laplacian_coefficients(kid, gamma, pos, mass, h, rho, box, offsets, nbr, row
         m2 = 0.0               # sum w r^2 / 2
         for k in range(offsets[a], offsets[a + 1]):
             dx, dy, dz, r, w, wp = _pair(kid, gamma, pos, mass, h, rho, box, a, nbr[k])
+            # Kept for the second sweep below, which then evaluates no kernel.
+            kappa[k] = w
+            coef[k] = wp
             if w == 0.0:
                 continue
             half_r2 = 0.5 * r * r
@@ -125,8 +135,7 @@ def laplacian_coefficients(kid, gamma, pos, mass, h, rho, box, offsets, nbr, row
             fallback[a] = 1
             nrm = 3.0 / m2 if m2 > 0.0 else 0.0
             for k in range(offsets[a], offsets[a + 1]):
-                _, _, _, _, w, _ = _pair(kid, gamma, pos, mass, h, rho, box, a, nbr[k])
-                kappa[k] = nrm * w
+                kappa[k] = nrm * kappa[k]
                 coef[k] = row_scale[a] * kappa[k]
             continue
         fallback[a] = 0
@@ -138,8 +147,8 @@ def laplacian_coefficients(kid, gamma, pos, mass, h, rho, box, offsets, nbr, row
         y1 = i01 * g0 + i11 * g1 + i12 * g2
         y2 = i02 * g0 + i12 * g1 + i22 * g2
         for k in range(offsets[a], offsets[a + 1]):
-            dx, dy, dz, r, w, wp = _pair(kid, gamma, pos, mass, h, rho, box, a, nbr[k])
-            kappa[k] = nrm * w - wp * (y0 * dx + y1 * dy + y2 * dz)
+            dx, dy, dz = _separation(pos, box, a, nbr[k])
+            kappa[k] = nrm * kappa[k] - coef[k] * (y0 * dx + y1 * dy + y2 * dz)
             coef[k] = row_scale[a] * kappa[k]
 
 

@@ -19,14 +19,21 @@ normal matrix is too ill-conditioned (reciprocal condition estimate below 1e-12)
 pass's linear-exact gradient (``fallback``).
 
 The normal matrix is symmetric positive semi-definite, so after Jacobi scaling it is
-factorised by Cholesky in place, and its condition is estimated from the factor: the
-smallest eigenvalue by inverse iteration, the largest by power iteration (each iteration
-two triangular solves or products, 2 x 19^2 operations). A dense SVD for the check and an
-LU solve cost 40 of the 47 us per particle-step of a 24^3 Roberts run's induction pass; the
-factor-based estimate and solve cost under 1 us. The estimates converge at the rate
-(lambda_1 / lambda_2)^k, which is fast exactly where the check matters (one eigenvalue far
-below the rest); a matrix that is singular to rounding fails the factorisation and falls
-back as well.
+factorised by Cholesky in place, and its condition is checked from the factor. First a
+bound: lambda_min >= 1 / ||L^-1||_F^2 and lambda_max <= trace = 19 (one triangular inverse,
+n^3 / 6 multiply-adds along contiguous rows). It clears all but a few particles in 10^4 of
+an advected 32^3 glass (3 of 32 473); only those run the estimate: the smallest eigenvalue
+by inverse iteration, the largest by power iteration (each iteration two triangular solves
+or products, 2 x 19^2 operations). The estimates converge at the rate (lambda_1 /
+lambda_2)^k, which is fast exactly where the check matters (one eigenvalue far below the
+rest); a matrix that is singular to rounding fails the factorisation and falls back as well.
+The estimate is never below the true ratio, and the bound never above it, so the bound
+changes no particle's decision. Cost on the Roberts-advected 32^3 glass (t = 20): the
+iterations on every particle (chains of dependent multiply-adds) were as costly as the
+neighbour gather, the moment sums and the factorisation together; the fit now takes about
+0.1 s per step on 2 threads, against 0.27 s with per-particle temporaries and the
+iterations everywhere (and a dense SVD check and LU solve before that: 40 of the 47 us per
+particle-step of a 24^3 Roberts run's induction pass).
 
 Scope: the stretching term only, for prescribed flows (the scene rule). The velocity is
 given, so no feedback makes the fit's noise grow, which is what made the fitted
@@ -94,121 +101,214 @@ def _cholesky_in_place(M) -> bool:
 
 
 @nb.njit(inline="always", cache=True)
-def _solve_factored(L, R, col) -> None:
-    """R[:, col] <- (L L^T)^-1 R[:, col] with the factor in L's lower triangle."""
+def _solve_three(L, dinv, R) -> None:
+    """R <- (L L^T)^-1 R for the three columns at once (independent chains of
+    multiply-adds run side by side); L's strict lower triangle holds the factor, its strict
+    upper triangle the factor's transpose, ``dinv`` 1 / L_ii."""
     n = L.shape[0]
     for i in range(n):
-        t = R[i, col]
+        t0 = R[i, 0]
+        t1 = R[i, 1]
+        t2 = R[i, 2]
         for k in range(i):
-            t -= L[i, k] * R[k, col]
-        R[i, col] = t / L[i, i]
+            lik = L[i, k]
+            t0 -= lik * R[k, 0]
+            t1 -= lik * R[k, 1]
+            t2 -= lik * R[k, 2]
+        R[i, 0] = t0 * dinv[i]
+        R[i, 1] = t1 * dinv[i]
+        R[i, 2] = t2 * dinv[i]
     for i in range(n - 1, -1, -1):
-        t = R[i, col]
+        t0 = R[i, 0]
+        t1 = R[i, 1]
+        t2 = R[i, 2]
         for k in range(i + 1, n):
-            t -= L[k, i] * R[k, col]
-        R[i, col] = t / L[i, i]
+            lki = L[i, k]
+            t0 -= lki * R[k, 0]
+            t1 -= lki * R[k, 1]
+            t2 -= lki * R[k, 2]
+        R[i, 0] = t0 * dinv[i]
+        R[i, 1] = t1 * dinv[i]
+        R[i, 2] = t2 * dinv[i]
 
 
 @nb.njit(inline="always", cache=True)
-def _start_vector(x) -> None:
-    """The fixed start of both iterations (deterministic, generic in direction)."""
-    for i in range(x.shape[0]):
-        x[i, 0] = np.cos(1.7 * i + 0.3)
-
-
-@nb.njit(cache=True)
-def _reciprocal_condition(L) -> float:
-    """lambda_min / lambda_max of L L^T, estimated by inverse and power iteration from a
-    fixed start vector with components along every eigenvector of a generic matrix."""
+def _reciprocal_condition(L, dinv, x, z, y) -> float:
+    """lambda_min / lambda_max of L L^T, estimated by inverse iteration (on x) and power
+    iteration (on z) from a fixed start vector with components along every eigenvector of
+    a generic matrix; y is scratch; L as for ``_solve_three``. The two iterations are interleaved and the scratch is
+    the caller's: each step is a chain of dependent multiply-adds, so running two chains
+    side by side and allocating nothing per particle is what keeps the estimate cheap."""
     n = L.shape[0]
-    x = np.empty((n, 1))
-    _start_vector(x)
+    for i in range(n):
+        x[i] = np.cos(1.7 * i + 0.3)
+        z[i] = x[i]
     lam_min = 0.0
-    for _ in range(N_ITERATIONS):
-        norm = np.sqrt(np.sum(x[:, 0] ** 2))
-        x[:, 0] /= norm
-        _solve_factored(L, x, 0)
-        lam_min = 1.0 / np.sqrt(np.sum(x[:, 0] ** 2))
-    y = np.empty(n)
-    _start_vector(x)
     lam_max = 0.0
     for _ in range(N_ITERATIONS):
-        norm = np.sqrt(np.sum(x[:, 0] ** 2))
-        x[:, 0] /= norm
-        # y = L^T x, then x = L y
+        sx = 0.0
+        sz = 0.0
         for i in range(n):
-            t = 0.0
+            sx += x[i] * x[i]
+            sz += z[i] * z[i]
+        fx = 1.0 / np.sqrt(sx)
+        fz = 1.0 / np.sqrt(sz)
+        for i in range(n):
+            x[i] *= fx
+            z[i] *= fz
+        # x <- (L L^T)^-1 x, forward half; y = L^T z
+        for i in range(n):
+            t = x[i]
+            for k in range(i):
+                t -= L[i, k] * x[k]
+            x[i] = t * dinv[i]
+            u = 0.0
             for k in range(i, n):
-                t += L[k, i] * x[k, 0]
-            y[i] = t
+                u += L[i, k] * z[k]
+            y[i] = u
+        for i in range(n - 1, -1, -1):
+            t = x[i]
+            for k in range(i + 1, n):
+                t -= L[i, k] * x[k]
+            x[i] = t * dinv[i]
+        sx = 0.0
+        sz = 0.0
         for i in range(n):
-            t = 0.0
+            u = 0.0
             for k in range(i + 1):
-                t += L[i, k] * y[k]
-            x[i, 0] = t
-        lam_max = np.sqrt(np.sum(x[:, 0] ** 2))
+                u += L[i, k] * y[k]
+            z[i] = u
+            sx += x[i] * x[i]
+            sz += u * u
+        lam_min = 1.0 / np.sqrt(sx)
+        lam_max = np.sqrt(sz)
     return lam_min / lam_max if lam_max > 0.0 else 0.0
 
 
-@nb.njit(parallel=True, cache=True)
+@nb.njit(inline="always", cache=True)
+def _rcond_lower_bound(L, dinv, X) -> float:
+    """A lower bound on lambda_min / lambda_max of L L^T (unit diagonal, so trace 19):
+    lambda_min >= 1 / ||L^-1||_F^2 and lambda_max <= trace. ``X`` receives L^-1 (lower
+    triangle, rows built as sums of earlier rows, so the inner loops run along contiguous
+    rows). The estimate of ``_reciprocal_condition`` is never below the true ratio, which
+    is never below this bound, so wherever the bound passes the check the estimate would
+    pass it too: the iterations are needed only on the few particles it does not clear."""
+    n = L.shape[0]
+    total = 0.0
+    for i in range(n):
+        for j in range(i + 1):
+            X[i, j] = 0.0
+        X[i, i] = 1.0
+        for k in range(i):
+            lik = L[i, k]
+            for j in range(k + 1):
+                X[i, j] -= lik * X[k, j]
+        trace = 0.0
+        for j in range(i + 1):
+            X[i, j] *= dinv[i]
+            trace += X[i, j] * X[i, j]
+        total += trace
+    return 1.0 / (total * n)
+
+
+# Rows per block of the parallel loop: each block allocates its scratch once.
+ROWS_PER_BLOCK = 128
+
+
+# reassoc/contract only: the moment sums vectorise; NaN and infinity keep their meaning,
+# so the conditioning checks below stay valid.
+@nb.njit(parallel=True, cache=True, fastmath={"reassoc", "contract"})
 def cubic_fit_gradient(kid, gamma, pos, f, h, box, offsets, nbr, grad, fallback):
     """grad[a, i, j] = d f_i / d x_j at every row a of the pair list (f: (n_all, 3), rows
     then ghosts); fallback[a] = 1 where the fit was not possible (grad left untouched)."""
     n = offsets.shape[0] - 1
-    for a in nb.prange(n):
-        Ha = gamma * h[a]
-        M = np.zeros((N_BASIS, N_BASIS))
-        R = np.zeros((N_BASIS, 3))
+    longest = 0
+    for a in range(n):
+        longest = max(longest, offsets[a + 1] - offsets[a])
+    n_blocks = (n + ROWS_PER_BLOCK - 1) // ROWS_PER_BLOCK
+    for blk in nb.prange(n_blocks):
+        # The neighbours' basis values, weighted and not, one contiguous row per monomial:
+        # the normal matrix is then 190 dot products over the neighbours.
+        P = np.empty((N_BASIS, longest))
+        WP = np.empty((N_BASIS, longest))
+        DF = np.empty((3, longest))
+        M = np.empty((N_BASIS, N_BASIS))
+        X = np.empty((N_BASIS, N_BASIS))
+        R = np.empty((N_BASIS, 3))
         phi = np.empty(N_BASIS)
-        count = 0
-        for k in range(offsets[a], offsets[a + 1]):
-            b = nbr[k]
-            dx = min_image(pos[b, 0] - pos[a, 0], box[0])
-            dy = min_image(pos[b, 1] - pos[a, 1], box[1])
-            dz = min_image(pos[b, 2] - pos[a, 2], box[2])
-            r = np.sqrt(dx * dx + dy * dy + dz * dz)
-            if r >= Ha or r == 0.0:
-                continue
-            W, _, _ = kernel_terms(kid, r, Ha)
-            _basis(dx / Ha, dy / Ha, dz / Ha, phi)
-            df0 = f[b, 0] - f[a, 0]
-            df1 = f[b, 1] - f[a, 1]
-            df2 = f[b, 2] - f[a, 2]
-            for p in range(N_BASIS):
-                wp = W * phi[p]
-                for q in range(p, N_BASIS):
-                    M[p, q] += wp * phi[q]
-                R[p, 0] += wp * df0
-                R[p, 1] += wp * df1
-                R[p, 2] += wp * df2
-            count += 1
-        if count < N_BASIS:
-            fallback[a] = 1
-            continue
-        for p in range(N_BASIS):
-            for q in range(p):
-                M[p, q] = M[q, p]
-        # Jacobi scaling, then a conditioning check on the scaled matrix.
         d = np.empty(N_BASIS)
-        for p in range(N_BASIS):
-            d[p] = 1.0 / np.sqrt(M[p, p]) if M[p, p] > 0.0 else 0.0
-        if np.any(d == 0.0):
-            fallback[a] = 1
-            continue
-        for p in range(N_BASIS):
-            for q in range(N_BASIS):
-                M[p, q] *= d[p] * d[q]
-            for c in range(3):
-                R[p, c] *= d[p]
-        if not _cholesky_in_place(M) or _reciprocal_condition(M) < MIN_RCOND:
-            fallback[a] = 1
-            continue
-        for col in range(3):
-            _solve_factored(M, R, col)
-        for i in range(3):
-            for j in range(3):
-                grad[a, i, j] = R[j, i] * d[j] / Ha
-        fallback[a] = 0
+        dinv = np.empty(N_BASIS)
+        x = np.empty(N_BASIS)
+        y = np.empty(N_BASIS)
+        z = np.empty(N_BASIS)
+        for a in range(blk * ROWS_PER_BLOCK, min(n, (blk + 1) * ROWS_PER_BLOCK)):
+            Ha = gamma * h[a]
+            count = 0
+            for k in range(offsets[a], offsets[a + 1]):
+                b = nbr[k]
+                dx = min_image(pos[b, 0] - pos[a, 0], box[0])
+                dy = min_image(pos[b, 1] - pos[a, 1], box[1])
+                dz = min_image(pos[b, 2] - pos[a, 2], box[2])
+                r = np.sqrt(dx * dx + dy * dy + dz * dz)
+                if r >= Ha or r == 0.0:
+                    continue
+                W, _, _ = kernel_terms(kid, r, Ha)
+                _basis(dx / Ha, dy / Ha, dz / Ha, phi)
+                for p in range(N_BASIS):
+                    P[p, count] = phi[p]
+                    WP[p, count] = W * phi[p]
+                DF[0, count] = f[b, 0] - f[a, 0]
+                DF[1, count] = f[b, 1] - f[a, 1]
+                DF[2, count] = f[b, 2] - f[a, 2]
+                count += 1
+            if count < N_BASIS:
+                fallback[a] = 1
+                continue
+            for p in range(N_BASIS):
+                for q in range(p, N_BASIS):
+                    s = 0.0
+                    for j in range(count):
+                        s += WP[p, j] * P[q, j]
+                    M[p, q] = s
+                    M[q, p] = s
+                for c in range(3):
+                    s = 0.0
+                    for j in range(count):
+                        s += WP[p, j] * DF[c, j]
+                    R[p, c] = s
+            # Jacobi scaling, then a conditioning check on the scaled matrix.
+            singular = False
+            for p in range(N_BASIS):
+                if M[p, p] > 0.0:
+                    d[p] = 1.0 / np.sqrt(M[p, p])
+                else:
+                    singular = True
+            if singular:
+                fallback[a] = 1
+                continue
+            for p in range(N_BASIS):
+                for q in range(N_BASIS):
+                    M[p, q] *= d[p] * d[q]
+                for c in range(3):
+                    R[p, c] *= d[p]
+            if not _cholesky_in_place(M):
+                fallback[a] = 1
+                continue
+            for p in range(N_BASIS):
+                dinv[p] = 1.0 / M[p, p]
+                # L^T in the upper triangle: the products with L^T then run along rows,
+                # contiguous in memory, as those with L do.
+                for q in range(p + 1, N_BASIS):
+                    M[p, q] = M[q, p]
+            if _rcond_lower_bound(M, dinv, X) < MIN_RCOND and \
+                    _reciprocal_condition(M, dinv, x, z, y) < MIN_RCOND:
+                fallback[a] = 1
+                continue
+            _solve_three(M, dinv, R)
+            for i in range(3):
+                for j in range(3):
+                    grad[a, i, j] = R[j, i] * d[j] / Ha
+            fallback[a] = 0
 
 
 def stretching_rate(grad: np.ndarray, B: np.ndarray, rho: np.ndarray) -> np.ndarray:

@@ -182,7 +182,20 @@ class OhmicOperator:
         y_prev2 = y0
         y_prev = y0 + (mu_t[1] * dt) * L0
         for j in range(2, s + 1):
-            y = (mu[j] * y_prev + nu[j] * y_prev2 + (1.0 - mu[j] - nu[j]) * y0
-                 + (mu_t[j] * dt) * self.rate(y_prev) + (gamma_t[j] * dt) * L0)
+            y = np.empty_like(y0)
+            rkl2_stage(mu[j], nu[j], mu_t[j] * dt, gamma_t[j] * dt, y_prev, y_prev2, y0,
+                       self.rate(y_prev), L0, y)
             y_prev2, y_prev = y_prev, y
         return y_prev, s
+
+
+@nb.njit(parallel=True, cache=True)
+def rkl2_stage(mu, nu, mu_dt, gamma_dt, y_prev, y_prev2, y0, L_prev, L0, out):
+    """One RKL2 stage, Y_j = mu Y_{j-1} + nu Y_{j-2} + (1 - mu - nu) Y_0 + mu~ dt L Y_{j-1}
+    + gamma~ dt L Y_0, in one sweep (the array expression made five temporaries per stage);
+    the terms are added in the same order, so the sum is the same to the bit."""
+    c0 = 1.0 - mu - nu
+    for a in nb.prange(out.shape[0]):
+        for i in range(out.shape[1]):
+            out[a, i] = (mu * y_prev[a, i] + nu * y_prev2[a, i] + c0 * y0[a, i]
+                         + mu_dt * L_prev[a, i] + gamma_dt * L0[a, i])

@@ -55,39 +55,57 @@ def _as_columns(columns) -> np.ndarray:
 
 # One compiled pass per call: the statistics sum a dozen columns at every output, and the
 # array form (frexp, ldexp, floor and two bincounts per column) cost a quarter of a 32^3
-# step per output. Bin sums are exact integers, so the loop order does not matter.
-@nb.njit(cache=True)
+# step per output. Bin sums are exact integers, so neither the loop order nor the split
+# into blocks of rows (one per thread, added at the end) changes them.
+_ROWS_PER_BLOCK = 16384
+
+
+@nb.njit(parallel=True, cache=True)
 def _exponent_range(columns):
-    lo = 1 << 30
-    hi = -(1 << 30)
     n, k = columns.shape
-    for i in range(n):
-        for c in range(k):
-            x = columns[i, c]
-            if x != 0.0 and np.isfinite(x):
-                e = math.frexp(x)[1]
-                lo = min(lo, e)
-                hi = max(hi, e)
+    n_blocks = max(1, (n + _ROWS_PER_BLOCK - 1) // _ROWS_PER_BLOCK)
+    los = np.full(n_blocks, 1 << 30)
+    his = np.full(n_blocks, -(1 << 30))
+    for blk in nb.prange(n_blocks):
+        lo = 1 << 30
+        hi = -(1 << 30)
+        for i in range(blk * _ROWS_PER_BLOCK, min(n, (blk + 1) * _ROWS_PER_BLOCK)):
+            for c in range(k):
+                x = columns[i, c]
+                if x != 0.0 and np.isfinite(x):
+                    e = math.frexp(x)[1]
+                    lo = min(lo, e)
+                    hi = max(hi, e)
+        los[blk] = lo
+        his[blk] = hi
+    lo = los.min()
+    hi = his.max()
     if hi < lo:
         return 0, -1
     return lo, hi
 
 
-@nb.njit(cache=True)
+@nb.njit(parallel=True, cache=True)
 def _bin_terms(columns, e_lo, nbin, out):
     n, k = columns.shape
     scale = 2.0 ** _MANTISSA
-    for i in range(n):
-        for c in range(k):
-            x = columns[i, c]
-            if not np.isfinite(x):
-                out[c, 0, nbin] += x  # inf - inf is nan, as it should be
-            elif x != 0.0:
-                m, e = math.frexp(x)
-                M = m * scale
-                hi = math.floor(M / _HALF)
-                out[c, 0, e - e_lo] += hi
-                out[c, 1, e - e_lo] += M - hi * _HALF
+    n_blocks = max(1, (n + _ROWS_PER_BLOCK - 1) // _ROWS_PER_BLOCK)
+    parts = np.zeros((n_blocks, k, 2, nbin + 1))
+    for blk in nb.prange(n_blocks):
+        part = parts[blk]
+        for i in range(blk * _ROWS_PER_BLOCK, min(n, (blk + 1) * _ROWS_PER_BLOCK)):
+            for c in range(k):
+                x = columns[i, c]
+                if not np.isfinite(x):
+                    part[c, 0, nbin] += x  # inf - inf is nan, as it should be
+                elif x != 0.0:
+                    m, e = math.frexp(x)
+                    M = m * scale
+                    hi = math.floor(M / _HALF)
+                    part[c, 0, e - e_lo] += hi
+                    part[c, 1, e - e_lo] += M - hi * _HALF
+    for blk in range(n_blocks):
+        out += parts[blk]
 
 
 def from_bins(bins: np.ndarray, e_lo: int) -> np.ndarray:
