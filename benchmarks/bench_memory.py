@@ -53,7 +53,6 @@ import gc
 import json
 import math
 import os
-import resource
 import subprocess
 import sys
 import tempfile
@@ -61,6 +60,9 @@ import time
 from pathlib import Path
 
 import numpy as np
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+import pass_figures as pf  # noqa: E402
 
 ROOT = Path(__file__).resolve().parent.parent
 KINEMATIC_SCENE = ROOT / "runs" / "roberts_flow" / "roberts_beltrami.toml"
@@ -71,45 +73,6 @@ WARM_N = 8
 
 
 # ----------------------------------------------------------------------------- probes
-def _status() -> dict:
-    """VmRSS and VmHWM of this process in bytes (None where /proc is not there)."""
-    out = {"rss": None, "hwm": None}
-    try:
-        with open("/proc/self/status") as f:
-            for line in f:
-                if line.startswith("VmRSS:"):
-                    out["rss"] = int(line.split()[1]) * 1024
-                elif line.startswith("VmHWM:"):
-                    out["hwm"] = int(line.split()[1]) * 1024
-    except OSError:
-        pass
-    return out
-
-
-def _rss() -> int:
-    s = _status()["rss"]
-    return s if s is not None else _maxrss()
-
-
-def _maxrss() -> int:
-    return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss * 1024  # KiB on Linux
-
-
-def _peak() -> int:
-    h = _status()["hwm"]
-    return h if h is not None else _maxrss()
-
-
-def _reset_peak() -> bool:
-    """Reset the kernel's resident high-water mark (Linux >= 4.0); False if not possible."""
-    try:
-        with open("/proc/self/clear_refs", "w") as f:
-            f.write("5")
-        return True
-    except OSError:
-        return False
-
-
 def _array_bytes(obj, depth: int = 4, seen: set | None = None) -> int:
     """Bytes of the distinct numpy buffers reachable from obj through attributes, dicts,
     lists and tuples (depth-limited): what the simulation holds between steps."""
@@ -183,25 +146,25 @@ def worker(case: dict) -> dict:
         warm.finish()
         del warm
     gc.collect()
-    baseline = _rss()
+    baseline = pf.resident()
     trace = case.get("tracemalloc", False)
     if trace:
         import tracemalloc
 
         tracemalloc.start()
-    reset = _reset_peak()
+    reset = pf.reset_peak()
     with tempfile.TemporaryDirectory() as d:
         t0 = time.perf_counter()
         # To the end, --max-steps does not cap the steps (max_steps 0: unlimited).
         sim = _simulate(case, case["n"], case.get("ic"),
                         0 if case.get("to_end") else case["max_steps"], os.path.join(d, "run"))
         t_setup = time.perf_counter() - t0
-        peak_setup = _peak()
+        peak_setup = pf.peak()
         builds0 = sim.state.list_builds
         t0 = time.perf_counter()
         _advance(sim, case["steps"], case["rebuilds"], case.get("to_end", False))
         t_run = time.perf_counter() - t0
-        peak = _peak()
+        peak = pf.peak()
         st = sim.state
         n_gas = sim.store.n if sim.has_gas else 0
         n_dm = sim.dm.n if sim.dm is not None else 0

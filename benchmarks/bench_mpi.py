@@ -13,63 +13,60 @@ difference goes. The first launch also fills numba's cache for the others.
 from __future__ import annotations
 
 import argparse
-import json
 import os
-import shutil
-import subprocess
 import sys
-import tempfile
 import time
 from pathlib import Path
 
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+import pass_figures as pf  # noqa: E402
 # The scene of the kinematic benchmark, so that the figures compare with its table.
-from bench_kinematic import SCENE  # noqa: E402  (benchmarks/ is the script's directory)
+from bench_kinematic import SCENE  # noqa: E402
 
 KERNEL, ETA = "cubic_spline", 1.2348
 CONFIGS = ((1, 1), (2, 1), (1, 2))  # (ranks, threads per rank)
 
 
-def worker(n: int, steps: int, warm: int, load: str) -> None:
+def worker(case: dict) -> dict:
+    from importlib import resources
+
     from cosmo_spmhd.config import load_scene_text
     from cosmo_spmhd.engine import Simulation
     from cosmo_spmhd.parallel.comm import world
 
     comm = world()
-    scene = load_scene_text(SCENE.format(n=n, kernel=KERNEL, eta=ETA, steps=steps + warm,
-                                         load=load, metrics="false", stats_dt=1e6),
-                            name="bench_mpi")
-    with tempfile.TemporaryDirectory() as d:
-        sim = Simulation(scene, Path(d) / f"rank{comm.rank}", comm=comm, log=lambda *a: None)
+    n, steps, warm = case["n"], case["steps"], case["warm"]
+    text = resources.files("cosmo_spmhd.scenes").joinpath(SCENE).read_text()
+    sets = [f"InitialConditions:n_side={n}", f"InitialConditions:particle_load={case['load']}",
+            f"SPH:kernel={KERNEL}", f"SPH:resolution_eta={ETA}", "Scheme:metrics=false",
+            "TimeIntegration:time_end=1000", f"TimeIntegration:max_steps={steps + warm + 1}",
+            "Snapshots:delta_time=1e6", "Statistics:delta_time=1e6",
+            "GrowthRate:window_begin=0", "GrowthRate:window_end=1000"]
+    scene = load_scene_text(text, name=SCENE, overrides=sets)
+    with pf.shared_directory(comm) as d:
+        sim = Simulation(scene, d, comm=comm, log=lambda *a: None)
+        sim.begin()
         for _ in range(warm):
-            sim.step()
+            sim.advance()
         sim.timers.clear()
         comm.barrier()
         t0 = time.perf_counter()
         for _ in range(steps):
-            sim.step()
+            sim.advance()
         comm.barrier()
         step_s = (time.perf_counter() - t0) / steps
-        ranks = comm.gather({"n_own": sim.store.n, "n_ghost": sim.domain.n_ghost,
+        per_rank = comm.gather({"n_own": sim.store.n, "n_ghost": sim.domain.n_ghost,
                              "passes": {k: v / steps for k, v in sim.timers.items()}})
-    if comm.rank == 0:
-        print("RESULT " + json.dumps({"n": sum(r["n_own"] for r in ranks), "step_s": step_s,
-                                      "ranks": ranks}), flush=True)
+        sim.finish()
+    # comm.gather gives the list on rank 0 only, which is the rank that reports.
+    return {"n": sum(r["n_own"] for r in per_rank) if per_rank else 0, "step_s": step_s,
+            "per_rank": per_rank}
 
 
 def _launch(n, ranks, threads, a) -> dict:
-    mpiexec = shutil.which("mpiexec", path=os.pathsep.join(
-        [str(Path(sys.executable).parent), os.environ.get("PATH", "")]))
-    if mpiexec is None:
-        raise SystemExit("bench_mpi: no mpiexec found (pip install mpich)")
-    env = dict(os.environ, NUMBA_NUM_THREADS=str(threads))
-    cmd = [mpiexec, "-n", str(ranks), sys.executable, __file__, "--worker", str(n),
-           str(a.steps), str(a.warm), a.load]
-    out = subprocess.run(cmd, env=env, capture_output=True, text=True)
-    if out.returncode != 0:
-        raise SystemExit(f"bench_mpi: {ranks} x {threads} at {n}^3 failed:\n{out.stderr}")
-    line = next(x for x in out.stdout.splitlines() if x.startswith("RESULT "))
-    r = json.loads(line[len("RESULT "):])
-    r.update(n_side=n, n_ranks=ranks, threads=threads)
+    r = pf.launch(os.path.abspath(__file__), {"n": n, "steps": a.steps, "warm": a.warm,
+                                              "load": a.load}, ranks, threads)
+    r.update(n_side=n, n_ranks=ranks)
     return r
 
 
@@ -81,25 +78,24 @@ def main() -> int:
     p.add_argument("--load", choices=("glass", "perturbed_lattice"), default="glass",
                    help="particle load (a perturbed lattice needs no cached glass at 64^3)")
     p.add_argument("--out")
-    p.add_argument("--worker", nargs=4)
+    p.add_argument("--worker", help=argparse.SUPPRESS)
     a = p.parse_args()
-    if a.worker:
-        n, steps, warm, load = a.worker
-        worker(int(n), int(steps), int(warm), load)
+    if pf.run_worker(a, worker):
         return 0
     rows = []
     for n in a.sizes:
         runs = {(r, t): _launch(n, r, t, a) for r, t in CONFIGS}
         for (r, t), res in runs.items():
-            passes = ", ".join(f"{k} {v:.4f}" for k, v in sorted(res["ranks"][0]["passes"].items()))
+            rank0 = res["per_rank"][0]["passes"]
+            passes = ", ".join(f"{k} {v:.4f}" for k, v in sorted(rank0.items()))
             print(f"{n}^3 {r} rank(s) x {t} thread(s): {res['step_s']:.4f} s/step; ghosts "
-                  f"{[x['n_ghost'] for x in res['ranks']]}; rank 0 passes [s/step]: {passes}",
+                  f"{[x['n_ghost'] for x in res['per_rank']]}; rank 0 passes [s/step]: {passes}",
                   flush=True)
         one, two, threads2 = runs[(1, 1)], runs[(2, 1)], runs[(1, 2)]
         row = {"n_side": n, "t_1x1": one["step_s"], "t_2x1": two["step_s"],
                "t_1x2": threads2["step_s"], "speedup_2ranks": one["step_s"] / two["step_s"],
                "threads_over_ranks": threads2["step_s"] / two["step_s"],
-               "ghost_fraction": sum(x["n_ghost"] for x in two["ranks"]) / two["n"]}
+               "ghost_fraction": sum(x["n_ghost"] for x in two["per_rank"]) / two["n"]}
         rows.append(row)
         print(f"{n}^3: speed-up 2 ranks / 1 rank = {row['speedup_2ranks']:.2f}; "
               f"(1 rank x 2 threads) / (2 ranks x 1 thread) time ratio = "

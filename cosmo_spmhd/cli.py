@@ -177,7 +177,9 @@ BENCH_FAMILIES = {"kinematic": "speed of the kinematic step, per pass",
                   "memory": "peak memory per particle, largest box per GiB",
                   "mpi": "speed-up of 2 ranks over 1 on slabs",
                   "pm": "one PM gravity solve on 1 and 2 ranks",
-                  "gravity": "P3M gravity (mesh + pairs) on a clustered load, 1 and 2 ranks"}
+                  "gravity": "P3M gravity (mesh + pairs) on a clustered load, 1 and 2 ranks",
+                  "full": "full SPMHD step (SPHENIX + induction) on a magnetised box, per pass",
+                  "cosmo": "cosmological gas + dark-matter step per pass, 1 and 2 ranks, to a z"}
 # The scripts are not part of the installed package: they live in the checkout that an
 # editable install points at, next to the package directory.
 BENCH_DIR = Path(__file__).resolve().parent.parent / "benchmarks"

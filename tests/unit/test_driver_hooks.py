@@ -54,12 +54,12 @@ def test_begin_advance_finish_give_the_run_bitwise(tmp_path):
         driven.advance()
 
 
-def test_bench_lists_the_five_families(capsys):
+def test_bench_lists_the_seven_families(capsys):
     with pytest.raises(SystemExit) as exit_:
         main(["bench", "--help"])
     assert exit_.value.code == 0
     out = capsys.readouterr().out
-    assert set(BENCH_FAMILIES) == {"kinematic", "memory", "mpi", "pm", "gravity"}
+    assert set(BENCH_FAMILIES) == {"kinematic", "memory", "mpi", "pm", "gravity", "full", "cosmo"}
     assert all(f"{family}:" in out for family in BENCH_FAMILIES)
 
 
