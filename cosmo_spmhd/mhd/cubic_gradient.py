@@ -203,11 +203,11 @@ def _rcond_lower_bound(L, dinv, X) -> float:
             lik = L[i, k]
             for j in range(k + 1):
                 X[i, j] -= lik * X[k, j]
-        trace = 0.0
+        row = 0.0
         for j in range(i + 1):
             X[i, j] *= dinv[i]
-            trace += X[i, j] * X[i, j]
-        total += trace
+            row += X[i, j] * X[i, j]
+        total += row
     return 1.0 / (total * n)
 
 
