@@ -698,7 +698,7 @@ class Simulation:
         """The Ohmic operator of the pass just run, with its global decay-rate bound; with a
         per-particle ``eta`` (owned rows) ``coef`` holds the unit-resistivity coefficients."""
         from .mhd.consistent_ohmic import fourth_order_bound_factor
-        from .mhd.super_step import OhmicOperator, gershgorin_rows
+        from .mhd.super_step import OhmicOperator, collatz_wielandt_bound, gershgorin_rows
 
         s, d = self.store, self.domain
         offsets, nbr = rows.offsets, rows.nbr
@@ -715,6 +715,10 @@ class Simulation:
             top = self.comm.max(float(rows.max()) if s.n else 0.0)
             rows *= fourth_order_bound_factor(quartic, top, self.mhd.eta)
         lam = self.comm.max(float(rows.max()) if s.n else 0.0)
+        # Both bounds hold; the Gershgorin rows are the particle-wise one the explicit
+        # criterion uses, the Collatz-Wielandt one is tighter on clumped loads.
+        lam = min(lam, collatz_wielandt_bound(offsets, nbr, coef, s.rho, d.ghost_values,
+                                              self.comm.max, quartic, self.mhd.eta))
         return OhmicOperator(offsets, nbr, coef, s.rho.copy(), lam, d.ghost_values,
                              quartic=quartic, eta=self.mhd.eta)
 

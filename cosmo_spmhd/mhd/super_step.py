@@ -124,6 +124,67 @@ def gershgorin_rows(offsets, nbr, coef, rho, out):
         out[a] = s
 
 
+@nb.njit(parallel=True, cache=True)
+def abs_rate(offsets, nbr, coef, z, out):
+    """out_a = |sum_b c_ab| z_a + sum_b |c_ab| z_b: the operator of ``ohmic_rate`` with every
+    matrix entry replaced by its absolute value, applied to z >= 0 (z includes the ghosts)."""
+    n = offsets.shape[0] - 1
+    for a in nb.prange(n):
+        diag = 0.0
+        off = 0.0
+        for k in range(offsets[a], offsets[a + 1]):
+            c = coef[k]
+            diag += c
+            off += abs(c) * z[nbr[k]]
+        out[a] = abs(diag) * z[a] + off
+
+
+# Power iterations of |A| before its Collatz-Wielandt bound is read; fixed, so every rank and
+# a restart take the same stage counts. Measured on the Roberts-advected 24^3 load at t = 35
+# (fourth-order operator): the bound is 228 with x = 1, 153 after 2 iterations, 147.7 after 5
+# and 147.57 at convergence, against 301 from the Gershgorin rows and a power-iteration
+# |lambda| of 119.
+CW_ITERATIONS = 4
+# Floor of the iterate relative to its maximum: any positive x gives a valid bound, and the
+# floor keeps rows without neighbours from dividing by zero.
+CW_FLOOR = 1e-6
+
+
+def collatz_wielandt_bound(offsets, nbr, coef, rho, extend, comm_max, quartic=None,
+                           eta: float = 0.0) -> float:
+    """An upper bound on the decay rates of the Ohmic operator on B/rho (every rank's rows;
+    ``comm_max`` reduces a float over ranks, ``extend`` appends the ghosts' values).
+
+    Why: the stage count follows from the bound, and the largest Gershgorin row (the largest
+    row sum of |A|) is set by the few particles in the tightest clumps; for the fourth-order
+    form it enters squared (rows G_a (1 + q_a max G / eta)). For the matrix N = |A| +
+    Q |C| R |A| (entrywise absolute values; A q = C(rho q), R = rho / eta, Q = diag(|q|); with
+    ``quartic`` None, N = |A|) every eigenvalue of the operator satisfies |lambda| <= rho(N),
+    and for any x > 0, rho(N) <= max_a (N x)_a / x_a (Collatz-Wielandt). A few power
+    iterations of N make x close to its Perron vector and the bound close to rho(N); it is
+    rigorous for every x, so the RKL2 step keeps its guarantee with fewer stages."""
+    n = offsets.shape[0] - 1
+    y = np.empty(n)
+    second = np.empty(n)
+
+    def apply(x):
+        abs_rate(offsets, nbr, coef, extend(rho[:n] * x), y)
+        if quartic is None:
+            return y.copy()
+        abs_rate(offsets, nbr, coef, extend(rho[:n] / eta * y), second)
+        return y + np.abs(quartic[:n]) * second
+
+    x = np.ones(n)
+    for _ in range(CW_ITERATIONS):
+        nx = apply(x)
+        top = comm_max(float(nx.max()) if n else 0.0)
+        if not top > 0.0:
+            return 0.0
+        x = np.maximum(nx / top, CW_FLOOR)
+    nx = apply(x)
+    return comm_max(float((nx / x).max()) if n else 0.0)
+
+
 def pair_rate(offsets, nbr, coef, B, rho, quartic=None, eta: float = 0.0, extend=None):
     """The Ohmic rate of B/rho, sum_b c_ab (B_a - B_b) (``ohmic_rate``) for the owned rows;
     with ``quartic`` (the Taylor operator's coefficients c_ab = -eta kappa_ab / rho_a) its

@@ -12,7 +12,7 @@ from scipy.linalg import expm
 from cosmo_spmhd.mhd.consistent_ohmic import (fourth_order_bound_factor, laplacian_coefficients,
                                               quartic_moments)
 from cosmo_spmhd.mhd.direct_induction import rates_on_load
-from cosmo_spmhd.mhd.super_step import gershgorin_rows, ohmic_rate
+from cosmo_spmhd.mhd.super_step import collatz_wielandt_bound, gershgorin_rows, ohmic_rate
 from ics.magnetic import beltrami
 
 from .conftest import disordered_load
@@ -178,3 +178,34 @@ def test_fourth_order_spectrum_stable_and_inside_its_bound(load):
     assert np.abs(lam).max() <= bound.max() * (1 + 1e-12)
     # stiffer than L, as the stage count of RKL2 must follow
     assert np.abs(lam).max() > np.abs(np.linalg.eigvals(np.diag(1.0 / rho) @ L @ np.diag(rho))).max()
+
+
+# Measured on this 8^3 load: Collatz-Wielandt / |lambda| = 1.43 (Taylor) and 1.65
+# (fourth-order), against Gershgorin / |lambda| = 1.65 and 1.99. On the Roberts-advected
+# 24^3 load at t = 35 the fourth-order figures are 1.24 and 2.54 (148 and 301 against 119).
+TIGHTNESS = {False: 1.5, True: 1.75}
+
+
+@pytest.mark.parametrize("fourth_order", [False, True])
+def test_collatz_wielandt_bound_covers_the_spectrum_and_is_tighter(load, fourth_order):
+    """The stage count's bound (super_step.collatz_wielandt_bound): never below the largest
+    |lambda| of the operator (dense eigenvalues), never above the Gershgorin-based one, and
+    close to |lambda| where the Gershgorin rows of the fourth-order form are loose by the
+    square of their spread."""
+    kappa, _ = _kappa(load)
+    q = _quartic(load, kappa)
+    rho = load.rho
+    a, _ = _separations(load)
+    L = _matrix(load, kappa)
+    coef = -kappa / rho[a]
+    A = L - q[:, None] * (L @ L) if fourth_order else L
+    lam = np.abs(np.linalg.eigvals(np.diag(1.0 / rho) @ A @ np.diag(rho))).max()
+    rows = np.empty(rho.shape[0])
+    gershgorin_rows(load.pairs.offsets, load.pairs.nbr, coef, rho, rows)
+    if fourth_order:
+        rows *= fourth_order_bound_factor(q, float(rows.max()), 1.0)
+    cw = collatz_wielandt_bound(load.pairs.offsets, load.pairs.nbr, coef, rho, lambda x: x,
+                                lambda x: x, q if fourth_order else None, 1.0)
+    assert lam <= cw * (1 + 1e-12)
+    assert cw < 0.9 * rows.max()
+    assert cw < TIGHTNESS[fourth_order] * lam
