@@ -23,9 +23,12 @@ symmetric either way). Then m_a dq_a / dt / n_a = sum_b S_ab (B_a - B_b) with S 
 and non-positive, so the operator is M^-1 N (S-Laplacian) R with diagonal positive M, N, R;
 D = diag(sqrt(m rho / n)) makes D L D^-1 symmetric and negative semi-definite. Its
 eigenvalues are therefore real and non-positive, and the largest Gershgorin row sum
-sum_b |c_ab| (rho_a + rho_b) bounds lambda_max. The stage count follows from that bound, so
-the step is stable on clumped and sheared loads as on the glass, the property the explicit
-criterion of ``scheme.DirectInduction.timestep_candidates`` has.
+sum_b |c_ab| (rho_a + rho_b) bounds lambda_max. The stage count follows from a bound of that
+kind, so the step is stable on clumped and sheared loads as on the glass, the property the
+explicit criterion of ``scheme.DirectInduction.timestep_candidates`` has. The engine takes
+the smaller of the Gershgorin bound and the Collatz-Wielandt bound of the operator's
+entrywise absolute value (``collatz_wielandt_bound``), which is as rigorous and, on the
+loads a prescribed flow clumps, about half of it for the fourth-order form.
 
 The coefficients c_ab come from the induction pass (``direct_induction.induction_pass``,
 output ``ohm_coef``, aligned with the pair list), so a stage costs one sparse product over
