@@ -18,9 +18,12 @@ import pass_figures as pf  # noqa: E402
 def _check(r: dict, line: str) -> None:
     assert r["steps"] == 2 and r["n_gas"] == 8 ** 3
     figures = [r["step_s"], pf.us_per(r["step_s"], r["n_gas"]),
-               pf.ns_per_neighbour(r["step_s"], r), pf.steps_per_unit(r), r["peak_mb"],
-               r["bytes_per_particle"]]
+               pf.ns_per_neighbour(r["step_s"], r), pf.steps_per_unit(r), r["peak_mb"]]
     assert all(math.isfinite(x) and x > 0 for x in figures), figures
+    # The memory per particle is the case's growth of the peak over the process's resident
+    # size before it: positive in the benchmark's fresh process, but in this shared test
+    # process the heap that earlier tests freed can hold the whole 8^3 case (0 in a full run).
+    assert math.isfinite(r["bytes_per_particle"]) and r["bytes_per_particle"] >= 0
     assert all(v > 0 for v in r["passes"].values())
     for name in ("density", "gradient", "induction", "hydro_force"):
         assert r["passes"][name] > 0, name
