@@ -204,9 +204,7 @@ def table(rows: list[dict], a, bins: bool) -> str:
                    f"{pf.us_per(grav, n + r['n_dm']):.2f} | "
                    f"{pf.ns_per_neighbour(r['step_s'] - grav, r):.1f} | "
                    f"{pf.steps_per_unit(r):.1f} | "
-                   + " | ".join(cells) + f" | {pf.us_per(other, n):.2f} | "
-                   f"{100 * max(r['unattributed'], key=abs):+.1f} % | {r['peak_mb']:.0f} | "
-                   f"{r['bytes_per_particle']:.0f} | {whole} |")
+                   + " | ".join(cells) + f" | {pf.tail_cells(r, other)} | {whole} |")
     return head + "\n".join(out) + "\n"
 
 

@@ -196,9 +196,7 @@ def table(rows: list[dict], a) -> str:
         out.append(f"| {r['n_side']}^3 | {r['load']} | {r['ranks']} x {r['threads']} | "
                    f"{r['n_ngb']:.0f} | {r['step_s']:.4f} | {pf.us_per(r['step_s'], n):.2f} | "
                    f"{pf.ns_per_neighbour(r['step_s'], r):.1f} | {pf.steps_per_unit(r):.1f} | "
-                   + " | ".join(cells) + f" | {pf.us_per(other, n):.2f} | "
-                   f"{100 * max(r['unattributed'], key=abs):+.1f} % | {r['peak_mb']:.0f} | "
-                   f"{r['bytes_per_particle']:.0f} |")
+                   + " | ".join(cells) + f" | {pf.tail_cells(r, other)} |")
     return head + "\n".join(out) + "\n"
 
 

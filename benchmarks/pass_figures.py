@@ -285,6 +285,13 @@ def pass_cells(r: dict, columns) -> list[str]:
     return cells
 
 
+def tail_cells(r: dict, other_s: float) -> str:
+    """The table cells every family ends a row with: the passes outside its columns, the
+    unattributed share, peak memory and memory per particle."""
+    return (f"{us_per(other_s, r['n_gas']):.2f} | {100 * max(r['unattributed'], key=abs):+.1f} % | "
+            f"{r['peak_mb']:.0f} | {r['bytes_per_particle']:.0f}")
+
+
 def pass_list(r: dict, gravity_per_all: bool) -> str:
     """Every timed pass in us per gas particle-step (gravity per particle of any type when
     there is dark matter), the pair passes also in ns per neighbour interaction."""
