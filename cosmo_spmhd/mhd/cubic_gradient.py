@@ -53,26 +53,29 @@ MIN_RCOND = 1e-12
 
 
 @nb.njit(inline="always", cache=True)
-def _basis(sx, sy, sz, phi):
-    phi[0] = sx
-    phi[1] = sy
-    phi[2] = sz
-    phi[3] = sx * sx
-    phi[4] = sy * sy
-    phi[5] = sz * sz
-    phi[6] = sx * sy
-    phi[7] = sx * sz
-    phi[8] = sy * sz
-    phi[9] = sx * sx * sx
-    phi[10] = sy * sy * sy
-    phi[11] = sz * sz * sz
-    phi[12] = sx * sx * sy
-    phi[13] = sx * sx * sz
-    phi[14] = sy * sy * sx
-    phi[15] = sy * sy * sz
-    phi[16] = sz * sz * sx
-    phi[17] = sz * sz * sy
-    phi[18] = sx * sy * sz
+def _basis_rows(P, count):
+    """Rows 3-18 of P (the quadratic and cubic monomials) from rows 0-2 (s_x, s_y, s_z) over
+    the first ``count`` neighbours: a loop free of branches and calls, which vectorises."""
+    for j in range(count):
+        sx = P[0, j]
+        sy = P[1, j]
+        sz = P[2, j]
+        P[3, j] = sx * sx
+        P[4, j] = sy * sy
+        P[5, j] = sz * sz
+        P[6, j] = sx * sy
+        P[7, j] = sx * sz
+        P[8, j] = sy * sz
+        P[9, j] = sx * sx * sx
+        P[10, j] = sy * sy * sy
+        P[11, j] = sz * sz * sz
+        P[12, j] = sx * sx * sy
+        P[13, j] = sx * sx * sz
+        P[14, j] = sy * sy * sx
+        P[15, j] = sy * sy * sz
+        P[16, j] = sz * sz * sx
+        P[17, j] = sz * sz * sy
+        P[18, j] = sx * sy * sz
 
 
 # Iterations of the eigenvalue estimates; fixed, so the result is deterministic.
@@ -232,10 +235,10 @@ def cubic_fit_gradient(kid, gamma, pos, f, h, box, offsets, nbr, grad, fallback)
         P = np.empty((N_BASIS, longest))
         WP = np.empty((N_BASIS, longest))
         DF = np.empty((3, longest))
+        Wr = np.empty(longest)
         M = np.empty((N_BASIS, N_BASIS))
         X = np.empty((N_BASIS, N_BASIS))
         R = np.empty((N_BASIS, 3))
-        phi = np.empty(N_BASIS)
         d = np.empty(N_BASIS)
         dinv = np.empty(N_BASIS)
         x = np.empty(N_BASIS)
@@ -253,10 +256,10 @@ def cubic_fit_gradient(kid, gamma, pos, f, h, box, offsets, nbr, grad, fallback)
                 if r >= Ha or r == 0.0:
                     continue
                 W, _, _ = kernel_terms(kid, r, Ha)
-                _basis(dx / Ha, dy / Ha, dz / Ha, phi)
-                for p in range(N_BASIS):
-                    P[p, count] = phi[p]
-                    WP[p, count] = W * phi[p]
+                P[0, count] = dx / Ha
+                P[1, count] = dy / Ha
+                P[2, count] = dz / Ha
+                Wr[count] = W
                 DF[0, count] = f[b, 0] - f[a, 0]
                 DF[1, count] = f[b, 1] - f[a, 1]
                 DF[2, count] = f[b, 2] - f[a, 2]
@@ -264,6 +267,11 @@ def cubic_fit_gradient(kid, gamma, pos, f, h, box, offsets, nbr, grad, fallback)
             if count < N_BASIS:
                 fallback[a] = 1
                 continue
+            # The basis after the gather, whose branch and kernel call keep it scalar.
+            _basis_rows(P, count)
+            for p in range(N_BASIS):
+                for j in range(count):
+                    WP[p, j] = Wr[j] * P[p, j]
             for p in range(N_BASIS):
                 for q in range(p, N_BASIS):
                     s = 0.0
