@@ -823,11 +823,15 @@ class Simulation:
                 # the rates of the pass stay second order); y <- S_new(dt/2) y;
                 # y <- y + dt/2 R_new. For the remaining terms this is the trapezoidal rule,
                 # and the composition is symmetric, so the splitting is second order
-                # (docs/equations.md).
-                s.B_over_rho, s.psi_hat = self._split_terms(s.B_over_rho, s.psi_hat, half, True)
+                # (docs/equations.md). The second S_old(dt/2) of y_pred is its linear
+                # extrapolation 2 S_old(dt/2) y - y, also O(dt^2): it saves a third of the
+                # split terms' products, and on a stiff Ohmic mode (RKL2 factor r in
+                # [0.30, 0.71]) it gives |2 r - 1| <= 0.41 where S would give r^2.
+                # (The store assigns into its arrays: the prediction reads y before that.)
                 q, p = self._split_terms(s.B_over_rho, s.psi_hat, half, True)
-                predicted["B_over_rho"] = q + half * s.dB_over_rho_dt
-                predicted["psi_hat"] = p + half * s.dpsi_hat_dt
+                predicted["B_over_rho"] = 2.0 * q - s.B_over_rho + half * s.dB_over_rho_dt
+                predicted["psi_hat"] = 2.0 * p - s.psi_hat + half * s.dpsi_hat_dt
+                s.B_over_rho, s.psi_hat = q, p
         with timed("drift"):
             drift_midpoint(self.flow.fid, self.flow.coeffs, s.pos, dt, self.box)
             self.pairs.note_flow_drift(dt, self.flow.gradient_bound())

@@ -186,7 +186,8 @@ def test_two_ranks_reproduce_the_serial_run_with_super_stepped_diffusion(roberts
 
     stats = read_statistics(ref / "statistics.txt")
     assert stats["diffusion_stages"][-1] > 4 * stats["step"][-1]
-    assert stats["cleaning_substeps"][-1] >= 3 * stats["step"][-1]
+    # two applications of the cleaning subsystem per step (engine.step), each >= 1 substep
+    assert stats["cleaning_substeps"][-1] >= 2 * stats["step"][-1]
     proc, v, _ = _launch(2, "compare", str(scene), str(scene.parent / "two"), str(ref),
                          str(ref / "snapshot_0001.hdf5"))
     _ok(proc, v)

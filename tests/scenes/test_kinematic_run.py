@@ -136,7 +136,7 @@ def test_substepped_cleaning_follows_the_explicit_run_in_a_third_of_the_steps(tm
     """Roberts flow, 12^3 lattice, eta = 0.1, t in [0, 2]: with the Dedner terms in Verlet
     substeps (MHD:cleaning_integrator = 'substeps') the flow sets the CFL step instead of
     the cleaning speed. Measured: 117 and 40 steps; B_rms at t = 2 1.41462e-4 and
-    1.41550e-4, rms div B h / B 0.05808 and 0.05823."""
+    1.41538e-4, rms div B h / B 0.05808 and 0.05832."""
     st, stats = {}, {}
     for integ in ("explicit", "substeps"):
         out = tmp_path / integ
@@ -145,7 +145,9 @@ def test_substepped_cleaning_follows_the_explicit_run_in_a_third_of_the_steps(tm
                                out, log=lambda *a: None).run()
         stats[integ] = read_statistics(out / "statistics.txt")
     assert st["substeps"].step * 2.5 <= st["explicit"].step
-    assert st["substeps"].cleaning_substeps >= 3 * st["substeps"].step
+    # Two applications of the subsystem per step, each at least one substep (the prediction
+    # of the end state extrapolates the first, engine.step).
+    assert st["substeps"].cleaning_substeps >= 2 * st["substeps"].step
     a, b = stats["explicit"], stats["substeps"]
     assert b["B_rms"][-1] == pytest.approx(a["B_rms"][-1], rel=2e-3)
     assert b["divB_rel_rms"][-1] == pytest.approx(a["divB_rel_rms"][-1], rel=0.02)
