@@ -21,6 +21,7 @@ normalises what is left on r^2 / 2:
     L f_a = n'_a sum_b w_ab (f_b - f_a - r_ba . G_a f),
     G_a f = M_a^-1 sum_b w'_ab (f_b - f_a) r_ba,   M_a = sum_b w'_ab r_ba r_ba^T,
     n'_a = 3 / sum_b w_ab (r_ab^2 / 2 - r_ba . M_a^-1 sum_c w'_ac (r_ac^2 / 2) r_ca),
+    (that sum floored at RESPONSE_FLOOR sum_b w_ab r_ab^2 / 2, below)
 
 with w'_ab = V_b F_a / r_ab, so that G is exact for linear fields and L exact for linear
 fields and for |x|^2 (on a glass n'_a = n_a and the operator is the normalised Brookshaw
@@ -49,6 +50,21 @@ from ..neighbours import min_image
 # The linear-exact gradient's matrix inverse, with the same conditioning rule (a particle
 # whose second-moment matrix is unsafe to invert falls back, here to the Brookshaw form).
 from .direct_induction import inverse_sym3
+
+
+# The normalisation n'_a = 3 / max(response, RESPONSE_FLOOR m2_a), m2_a = sum_b w_ab r_ab^2 / 2
+# (the Brookshaw form's response to |x|^2 / 2, to which the Taylor form's is equal on a
+# glass). Why: a particle at the edge of a clump has a lopsided neighbourhood whose large
+# first moment leaves almost no response once the gradient term is removed, and 3 / response
+# then makes that one row arbitrarily stiff. On a 64^3 glass advected by Roberts flow I to
+# t = 9.1 one row had response / m2 = 0.041 and a Gershgorin sum 11x the next row's; through
+# the fourth-order form's factor it raised the Collatz-Wielandt bound of the whole operator
+# from 4.4e3 to 1.4e5, and the run's RKL2 stages from ~25 to 2503 per step. Below the floor
+# the row stays exact for linear fields (the gradient term is scaled with n') and reads
+# |x|^2 with the weight response / (RESPONSE_FLOOR m2) < 1. Rows below 0.25 on the advected
+# loads: 1 of 32 768 (32^3, t = 27.5) and 2 of 262 144 (64^3, t = 9.1); 0.01 % of rows lie
+# below 0.30-0.37.
+RESPONSE_FLOOR = 0.25
 
 
 @nb.njit(inline="always", cache=True)
@@ -87,14 +103,15 @@ def _pair(kid, gamma, pos, mass, h, rho, box, a, b):
 
 @nb.njit(parallel=True, cache=True)
 def laplacian_coefficients(kid, gamma, pos, mass, h, rho, box, offsets, nbr, row_scale, kappa,
-                           coef, fallback):
+                           coef, fallback, response_floor=RESPONSE_FLOOR):
     """kappa (one entry per pair of the list): the operator's pair coefficients, with
     L f_a = sum_b kappa_ab (f_b - f_a) for the rows of the list, and coef = row_scale[a]
     kappa_ab, the coefficients of the term as the engine integrates it (for the Ohmic rate of
     B/rho, row_scale = -eta / rho_a); ``fallback[a]`` is 1 where
     the particle kept the normalised Brookshaw weights (singular M_a, or a normalisation
     that is not positive). Arrays other than ``kappa`` and ``fallback`` include the ghosts
-    the list names."""
+    the list names. ``response_floor``: n'_a = 3 / max(response, response_floor m2_a), see
+    RESPONSE_FLOOR."""
     n = offsets.shape[0] - 1
     for a in nb.prange(n):
         m00 = m01 = m02 = m11 = m12 = m22 = 0.0
@@ -139,7 +156,7 @@ def laplacian_coefficients(kid, gamma, pos, mass, h, rho, box, offsets, nbr, row
                 coef[k] = row_scale[a] * kappa[k]
             continue
         fallback[a] = 0
-        nrm = 3.0 / resp
+        nrm = 3.0 / max(resp, response_floor * m2)
         g0 = nrm * s0
         g1 = nrm * s1
         g2 = nrm * s2

@@ -23,14 +23,14 @@ def load():
     return disordered_load(8, seed=3)
 
 
-def _kappa(load):
+def _kappa(load, *floor):
     off, nbr = load.pairs.offsets, load.pairs.nbr
     kappa = np.empty(nbr.shape[0])
     coef = np.empty(nbr.shape[0])
     fallback = np.empty(load.pos.shape[0], dtype=np.int8)
     k = load.kernel
     laplacian_coefficients(k.kid, k.gamma, load.pos, load.mass, load.h, load.rho, load.box,
-                           off, nbr, np.ones(load.pos.shape[0]), kappa, coef, fallback)
+                           off, nbr, np.ones(load.pos.shape[0]), kappa, coef, fallback, *floor)
     assert np.array_equal(coef, kappa)       # unit row scale
     return kappa, fallback
 
@@ -63,6 +63,30 @@ def test_exact_for_linear_fields_and_r2(load):
     scale = np.bincount(a, np.abs(kappa) * np.sqrt((dx * dx).sum(1)), n)
     assert np.abs(first).max() < 1e-11 * scale.max()
     assert np.abs(second - 3.0).max() < 1e-11
+
+
+def test_response_floor_scales_only_the_lopsided_rows_and_keeps_them_linear_exact(load):
+    """n'_a = 3 / max(response, floor m2_a): a row below the floor is its unfloored row times
+    c_a = response / (floor m2_a) < 1 (kappa is linear in n'), still exact for linear fields,
+    reading |x|^2 / 2 with weight c_a; every other row is bitwise the unfloored one. The
+    default floor (0.25) touches no row of this load (response / m2 is 0.956-1.011 on it);
+    0.98 is raised here only to floor some."""
+    a, dx = _separations(load)
+    n = load.pos.shape[0]
+    free, _ = _kappa(load, 0.0)
+    assert np.array_equal(_kappa(load)[0], free)
+    kappa, _ = _kappa(load, 0.98)
+    second = np.bincount(a, kappa * 0.5 * (dx * dx).sum(1), n) / 3.0
+    floored = second < 1.0 - 1e-12
+    assert 0 < floored.sum() < n // 2
+    assert np.all(second > 0.0) and np.all(second < 1.0 + 1e-11)
+    rows = floored[a]
+    assert np.array_equal(kappa[~rows], free[~rows])
+    np.testing.assert_allclose(kappa[rows], (second[a] * free)[rows], rtol=1e-10,
+                               atol=1e-12 * np.abs(free).max())
+    first = np.stack([np.bincount(a, kappa * dx[:, i], n) for i in range(3)], 1)
+    scale = np.bincount(a, np.abs(kappa) * np.sqrt((dx * dx).sum(1)), n)
+    assert np.abs(first).max() < 1e-11 * scale.max()
 
 
 def test_pointwise_error_on_a_smooth_field_far_below_brookshaw(load):
