@@ -56,14 +56,15 @@ from .direct_induction import inverse_sym3
 # (the Brookshaw form's response to |x|^2 / 2, to which the Taylor form's is equal on a
 # glass). Why: a particle at the edge of a clump has a lopsided neighbourhood whose large
 # first moment leaves almost no response once the gradient term is removed, and 3 / response
-# then makes that one row arbitrarily stiff. On a 64^3 glass advected by Roberts flow I to
-# t = 9.1 one row had response / m2 = 0.041 and a Gershgorin sum 11x the next row's; through
-# the fourth-order form's factor it raised the Collatz-Wielandt bound of the whole operator
-# from 4.4e3 to 1.4e5, and the run's RKL2 stages from ~25 to 2503 per step. Below the floor
-# the row stays exact for linear fields (the gradient term is scaled with n') and reads
-# |x|^2 with the weight response / (RESPONSE_FLOOR m2) < 1. Rows below 0.25 on the advected
-# loads: 1 of 32 768 (32^3, t = 27.5) and 2 of 262 144 (64^3, t = 9.1); 0.01 % of rows lie
-# below 0.30-0.37.
+# then makes that one row arbitrarily stiff. Through the fourth-order form's factor it sets
+# the RKL2 stage count of the whole operator: on the 32^3 Roberts run's positions at
+# t = 27.5 one row at response / m2 = 0.026 has 9.4x the next row's Gershgorin sum and
+# raises the Collatz-Wielandt bound from 347 to 7915 (runs/roberts_flow/stiff_rows.py); on
+# a 64^3 glass advected exactly to t = 9.1 a row at 0.041 raised it from 4.4e3 to 1.4e5, and
+# the 64^3 run's stages went from ~25 to 2503 in one step. Below the floor the row stays
+# exact for linear fields (the gradient term is scaled with n') and reads |x|^2 with the
+# weight response / (RESPONSE_FLOOR m2) < 1. Rows below 0.25 on those loads: 1 of 32 768 and
+# 2 of 262 144; 0.01 % of rows lie below 0.30-0.37.
 RESPONSE_FLOOR = 0.25
 
 

@@ -15,7 +15,8 @@ The variant "exact" replaces, after each induction pass, the pass's stretching t
 (roberts_beltrami.toml: split integrators, CFL 0.2, window [15, 40]). It patches the MHD
 module's pass in this process only: a diagnostic, not an option of the code.
 Each run goes in a process of its own. Resumable: each finished run leaves
-results/exact_stretching_eta<eta><tag>/runs/<variant>_n<N>/ (statistics and a record); the
+results/exact_stretching_eta<eta><tag>/runs/<variant>_n<N>/ (statistics, the per-rank
+statistics with the per-pass walls, and a record); the
 table is rewritten from the finished runs.
 """
 from __future__ import annotations
@@ -68,11 +69,17 @@ def run_one(name: str, overrides: list[str], exact: bool, root: Path, archive: P
     sim = Simulation(scene, out)
     if exact:
         use_exact_stretching(sim.flow)
-    sim.run()
+    state = sim.run()
+    if state.stopped:
+        # A run ended early (a signal, the wall-time limit) is not a result: keep it out of
+        # the archive, so that the next launch runs it again.
+        raise SystemExit(f"{name}: stopped at t = {state.time:g} ({state.stopped}); not archived")
     rec = _summary(_statistics(out), WINDOW)
     rec.update(name=name, exact_stretching=exact, overrides=overrides)
     kept.mkdir(parents=True, exist_ok=True)
-    (kept / "statistics.txt.gz").write_bytes(gzip.compress((out / "statistics.txt").read_bytes()))
+    # statistics_ranks carries the per-pass wall columns: where the run's time went.
+    for stats_file in ("statistics.txt", "statistics_ranks.txt"):
+        (kept / f"{stats_file}.gz").write_bytes(gzip.compress((out / stats_file).read_bytes()))
     (kept / "record.json").write_text(json.dumps(rec, indent=1))
     return rec
 
