@@ -10,7 +10,8 @@ depend on the field; ohmic_operator_check._advected), frozen, and the operator's
   over the Brookshaw form's; 1 on a glass, small for a particle whose neighbourhood is
   lopsided (the edge of a clump). It is read as twice the |x|^2 / 2 weight of the operator
   built with a floor of 2, under which every row is floored (the weight of a floored row is
-  response / (floor m2));
+  response / (floor m2); a row whose response is not positive keeps the Brookshaw weights
+  and counts as 0);
 - the rows below the floor, the largest Gershgorin row sum and the second largest;
 - the Collatz-Wielandt bound of the fourth-order form (super_step.collatz_wielandt_bound),
   which sets the RKL2 stage count, s ~ sqrt(dt lambda).
@@ -56,7 +57,7 @@ def operator_rows(sim: Simulation, floor: float) -> dict:
     G = np.empty(n)
     gershgorin_rows(off, nbr, coef, s.rho, G)
     cw = collatz_wielandt_bound(off, nbr, coef, s.rho, lambda x: x, lambda x: x, quartic, ETA)
-    return dict(response=response, G=np.sort(G), cw=cw, fallback=int(fallback.sum()))
+    return dict(response=response, G=np.sort(G), cw=cw, fallback=fallback == 1)
 
 
 def main(argv=None) -> int:
@@ -76,7 +77,9 @@ def main(argv=None) -> int:
         for t in a.t:
             with tempfile.TemporaryDirectory() as d:
                 sim = _advected(n, t, [], ETA, d, dt=STEP)
-                ratio = 2.0 * operator_rows(sim, 2.0)["response"]
+                every = operator_rows(sim, 2.0)
+                # A row that kept the Brookshaw weights had no positive response at all.
+                ratio = np.where(every["fallback"], 0.0, 2.0 * every["response"])
                 q = np.percentile(ratio, [0.0, 0.01, 1.0, 50.0])
                 for floor in FLOORS:
                     r = operator_rows(sim, floor)
