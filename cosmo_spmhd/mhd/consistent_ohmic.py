@@ -70,14 +70,10 @@ RESPONSE_FLOOR = 0.25
 
 @nb.njit(inline="always", cache=True)
 def _separation(pos, box, a, b):
-    """x_b - x_a, nearest image."""
-    dx = pos[b, 0] - pos[a, 0]
-    dy = pos[b, 1] - pos[a, 1]
-    dz = pos[b, 2] - pos[a, 2]
-    dx -= box[0] * np.rint(dx / box[0])
-    dy -= box[1] * np.rint(dy / box[1])
-    dz -= box[2] * np.rint(dz / box[2])
-    return dx, dy, dz
+    """x_b - x_a, nearest image (comparisons, not a division and rint per axis: the same
+    values for separations below 1.5 box lengths, which every pair has)."""
+    return (min_image(pos[b, 0] - pos[a, 0], box[0]), min_image(pos[b, 1] - pos[a, 1], box[1]),
+            min_image(pos[b, 2] - pos[a, 2], box[2]))
 
 
 @nb.njit(inline="always", cache=True)
