@@ -34,6 +34,14 @@ import numpy as np
 # on one thread; finer cells pay for the per-cell bookkeeping, coarser ones for the
 # candidates outside the sphere.
 _CELL_FRACTION = 0.6
+# ... but never so small that the largest radius reaches more than this many cells: where
+# supports spread (a clustered cosmological box: largest / mean build radius 3.0 at z = 0.5,
+# 2 x 64^3) every particle visits (2 reach + 1)^3 cells, most of them empty of partners.
+# Builds of that box's list (1 process, 2 threads, medians of 3 alternating): cells of 0.6,
+# 0.75, 0.9, 1.0, 1.2 mean radii (reach 5, 4, 4, 3, 3) took 4.97, 3.50, 3.26, 3.10, 3.20 s;
+# at z = 2.4 (ratio 2.2) 0.6 / 0.8 / 1.0 took 3.38 / 3.08 / 3.18 s. On a glass (ratio ~1.1)
+# the rule leaves the 0.6 cells.
+_MAX_REACH = 3
 
 
 @nb.njit(inline="always", cache=True)
@@ -435,7 +443,7 @@ def build_pair_list(pos: np.ndarray, H: np.ndarray, box: np.ndarray, skin: float
     # cell's largest radius: no blow-up of candidates where supports vary a lot (a prescribed
     # flow clumps particles).
     g = grid if grid is not None else GridChoice.local(Hb)
-    cell_size = _CELL_FRACTION * g.mean_Hb
+    cell_size = max(_CELL_FRACTION * g.mean_Hb, g.max_Hb / _MAX_REACH)
     ncell = np.maximum(1, np.minimum(256, np.floor(box / cell_size))).astype(np.int64)
     reach = np.ceil(g.max_Hb / (box / ncell)).astype(np.int64)
     if np.all(2 * reach + 1 <= ncell):
