@@ -105,20 +105,27 @@ class P3MSolver:
         mine = back[:n]
         return acc[mine], pot[mine]
 
-    def accelerations(self, pos, mass, softening, keys=None) -> np.ndarray:
+    def accelerations(self, pos, mass, softening, keys=None, pair_potential=None) -> np.ndarray:
         """Softened -grad phi at the particles, shape (N, 3) (collective). ``softening``:
         the Plummer-equivalent eps, a scalar or one per particle; ``keys``: sort keys of
-        the particles (np.lexsort order), required on more than one rank."""
+        the particles (np.lexsort order), required on more than one rank. ``pair_potential``
+        (N,), if given, receives the pair sum's potentials, which ``potential`` can take
+        instead of summing the pairs again."""
         t0 = time.perf_counter()
         acc = self.pm.accelerations(pos, mass)
         t1 = time.perf_counter()
-        acc += self.pair_sums(pos, mass, softening, keys)[0]
+        pair_acc, pair_phi = self.pair_sums(pos, mass, softening, keys)
+        acc += pair_acc
+        if pair_potential is not None:
+            pair_potential[...] = pair_phi
         self.last_timings = {"mesh": t1 - t0, "pairs": time.perf_counter() - t1,
                              "pair_interactions": float(self.short.last_pairs)}
         return acc
 
-    def potential(self, pos, mass, softening, keys=None) -> np.ndarray:
-        """phi at the particles (N,) without the particle's own mesh term (collective).
+    def potential(self, pos, mass, softening, keys=None, pair_potential=None) -> np.ndarray:
+        """phi at the particles (N,) without the particle's own mesh term (collective);
+        ``pair_potential``: the pair sum's part for these very inputs, from a force
+        evaluation (``accelerations``, ``pair_sums``), if the caller has it.
 
         The mesh potential at a particle holds its own filtered mass, -G m / (sqrt(pi) r_s)
         in the continuum (split.mesh_potential_over_u at 0); that term is removed, what
@@ -126,5 +133,6 @@ class P3MSolver:
         per unit mass, so that 1/2 sum m phi changes as the pair energy does."""
         phi = self.pm.potential(pos, mass)
         phi += self.G * np.asarray(mass, dtype=np.float64) * (INV_SQRT_PI / self.smoothing_scale)
-        phi += self.pair_sums(pos, mass, softening, keys)[1]
+        phi += self.pair_sums(pos, mass, softening, keys)[1] if pair_potential is None \
+            else pair_potential
         return phi

@@ -14,7 +14,7 @@ neither the particles, the step nor the outputs' layout (only adds E_pot), and t
 """
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 
@@ -62,6 +62,12 @@ class PMGravity:
     comm: object  # the run's communicator (parallel.comm), for the mesh exchange
     eta: float
     softenings: dict  # SWIFT particle type -> SpeciesSoftening
+    # The pair potentials of the last force evaluation that had every particle as a target,
+    # with the inputs they were summed from (``_keep_pair_potential``): the statistics'
+    # E_pot at an output, where the step has just evaluated every particle, takes them
+    # instead of the whole pair sum again (3.9 of the 5.3 s of E_pot on a clustered
+    # 2 x 64^3 load; its values are the same bits).
+    _pair_phi: tuple | None = field(default=None, repr=False)
 
     @classmethod
     def from_scene(cls, scene, box: np.ndarray, comm) -> "PMGravity":
@@ -137,7 +143,9 @@ class PMGravity:
         the round-off of every force with the history of the run."""
         exchange, order, pos, mass, eps, keys, _ = self._on_mesh_slabs(stores, a)
         if self.short_range:
-            acc = self.solver.accelerations(pos, mass, eps, keys)
+            phi = np.empty(pos.shape[0])
+            acc = self.solver.accelerations(pos, mass, eps, keys, pair_potential=phi)
+            self._keep_pair_potential(pos, mass, eps, keys, phi)
         else:
             acc = self.solver.accelerations(pos, mass)
         return self._per_store(exchange, order, acc, stores)
@@ -156,8 +164,24 @@ class PMGravity:
         if not self.short_range:
             raise ValueError("short_accelerations: needs Gravity:short_range = 'p3m'")
         exchange, order, pos, mass, eps, keys, mask = self._on_mesh_slabs(stores, a, targets)
-        acc, _ = self.solver.pair_sums(pos, mass, eps, keys, target=mask)
+        acc, phi = self.solver.pair_sums(pos, mass, eps, keys, target=mask)
+        # A target's sum is the same bits with or without the mask, so with every particle
+        # a target the potentials are those of an unmasked sum.
+        self._keep_pair_potential(pos, mass, eps, keys, phi if mask.all() else None)
         return self._per_store(exchange, order, acc, stores)
+
+    def _keep_pair_potential(self, pos, mass, eps, keys, phi) -> None:
+        self._pair_phi = None if phi is None else (pos.copy(), mass.copy(), eps.copy(),
+                                                   tuple(k.copy() for k in keys), phi)
+
+    def _kept_pair_potential(self, pos, mass, eps, keys):
+        """The kept pair potentials if they were summed from these inputs on every rank
+        (collective: the ranks take the same path, since the pair sum exchanges ghosts)."""
+        kept = self._pair_phi
+        same = kept is not None and all(
+            np.array_equal(x, y) for x, y in zip(kept[:3], (pos, mass, eps))) and all(
+            np.array_equal(x, y) for x, y in zip(kept[3], keys))
+        return kept[4] if self.comm.min(int(same)) else None
 
     def potential_energy(self, stores: dict, a: float = 1.0) -> float:
         """1/2 sum m phi over every particle of every rank (collective; an exact sum, so the
@@ -167,7 +191,8 @@ class PMGravity:
             raise ValueError("potential_energy: needs Gravity:short_range = 'p3m' (the PM-only "
                              "potential is softened at the mesh scale)")
         _, _, pos, mass, eps, keys, _ = self._on_mesh_slabs(stores, a)
-        phi = self.solver.potential(pos, mass, eps, keys)
+        phi = self.solver.potential(pos, mass, eps, keys,
+                                    pair_potential=self._kept_pair_potential(pos, mass, eps, keys))
         return 0.5 * float(self.comm.exact_sum(mass * phi))
 
     def timestep_limits(self, acc: np.ndarray, softening: float) -> np.ndarray:

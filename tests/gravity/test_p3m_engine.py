@@ -93,6 +93,25 @@ def test_restart_continues_bitwise(tmp_path):
         assert np.array_equal(getattr(sim.dm, name)[a], getattr(again.dm, name)[b]), name
 
 
+def test_statistics_potential_reuses_the_step_pair_sum_bitwise(tmp_path):
+    """E_pot at an output takes the pair potentials of the step's own force evaluation
+    (the same inputs, so the same bits as a fresh pair sum); once a particle has moved the
+    kept values no longer apply and the pair sum runs again."""
+    sim = _plummer_run(tmp_path, run=False)
+    sim.begin()
+    sim.advance()
+    g, stores, a = sim.gravity, sim.stores(), sim.scale_factor()
+    assert g._pair_phi is not None
+    kept = g.potential_energy(stores, a)
+    g._pair_phi = None
+    assert kept == g.potential_energy(stores, a)
+    sim.advance()
+    sim.dm.pos[0, 0] += 1e-3
+    moved = g.potential_energy(stores, a)
+    g._pair_phi = None
+    assert moved == g.potential_energy(stores, a) and moved != kept
+
+
 def test_gravity_time_step_uses_the_force_softening(tmp_path):
     sim = _plummer_run(tmp_path, run=False)
     a = np.linalg.norm(sim.dm.accel, axis=1)
