@@ -71,7 +71,7 @@ RESPONSE_FLOOR = 0.25
 @nb.njit(inline="always", cache=True)
 def _separation(pos, box, a, b):
     """x_b - x_a, nearest image (comparisons, not a division and rint per axis: the same
-    values for separations below 1.5 box lengths, which every pair has)."""
+    values except at half a box length, beyond every support, so for every pair of a list)."""
     return (min_image(pos[b, 0] - pos[a, 0], box[0]), min_image(pos[b, 1] - pos[a, 1], box[1]),
             min_image(pos[b, 2] - pos[a, 2], box[2]))
 
