@@ -171,8 +171,9 @@ class PMGravity:
         return self._per_store(exchange, order, acc, stores)
 
     def _keep_pair_potential(self, pos, mass, eps, keys, phi) -> None:
-        self._pair_phi = None if phi is None else (pos.copy(), mass.copy(), eps.copy(),
-                                                   tuple(k.copy() for k in keys), phi)
+        # The inputs are this call's own arrays (``_on_mesh_slabs`` gathers them afresh and
+        # the solver reads them only): kept by reference, no copy on the force's path.
+        self._pair_phi = None if phi is None else (pos, mass, eps, tuple(keys), phi)
 
     def _kept_pair_potential(self, pos, mass, eps, keys):
         """The kept pair potentials if they were summed from these inputs on every rank

@@ -39,25 +39,45 @@ STEP = 0.05
 FLOORS = (0.0, 0.1, RESPONSE_FLOOR, 0.5)
 
 
-def operator_rows(sim: Simulation, floor: float) -> dict:
+def _coefficients(sim: Simulation, floor: float):
+    """(kappa, coef, fallback) of the operator with this floor, as the engine builds them."""
     s, p, k = sim.store, sim.pairs, sim.kernel
+    n = p.offsets.shape[0] - 1
+    kappa, coef = np.empty(p.nbr.shape[0]), np.empty(p.nbr.shape[0])
+    fallback = np.empty(n, dtype=np.int8)
+    laplacian_coefficients(k.kid, k.gamma, s.pos, s.mass, s.h, s.rho,
+                           np.asarray(sim.box, dtype=float), p.offsets, p.nbr,
+                           -ETA / s.rho[:n], kappa, coef, fallback, floor)
+    return kappa, coef, fallback
+
+
+def response_ratio(sim: Simulation) -> np.ndarray:
+    """response / m2 per row: twice the |x|^2 / 2 weight under a floor of 2, which floors
+    every row; 0 where the row kept the Brookshaw weights (no positive response)."""
+    s, p = sim.store, sim.pairs
+    n = p.offsets.shape[0] - 1
+    kappa, _, fallback = _coefficients(sim, 2.0)
+    box = np.asarray(sim.box, dtype=float)
+    a = np.repeat(np.arange(n), np.diff(p.offsets))
+    dx = s.pos[p.nbr] - s.pos[a]
+    dx -= box * np.rint(dx / box)
+    weight = np.bincount(a, kappa * 0.5 * (dx * dx).sum(1), n) / 3.0
+    return np.where(fallback == 1, 0.0, 2.0 * weight)
+
+
+def operator_rows(sim: Simulation, floor: float) -> dict:
+    """The largest Gershgorin rows and the fourth-order form's Collatz-Wielandt bound."""
+    s, p = sim.store, sim.pairs
     off, nbr = p.offsets, p.nbr
     n = off.shape[0] - 1
-    kappa, coef = np.empty(nbr.shape[0]), np.empty(nbr.shape[0])
-    fallback = np.empty(n, dtype=np.int8)
     box = np.asarray(sim.box, dtype=float)
-    laplacian_coefficients(k.kid, k.gamma, s.pos, s.mass, s.h, s.rho, box, off, nbr,
-                           -ETA / s.rho[:n], kappa, coef, fallback, floor)
-    a = np.repeat(np.arange(n), np.diff(off))
-    dx = s.pos[nbr] - s.pos[a]
-    dx -= box * np.rint(dx / box)
-    response = np.bincount(a, kappa * 0.5 * (dx * dx).sum(1), n) / 3.0
+    kappa, coef, _ = _coefficients(sim, floor)
     quartic = np.empty(n)
     quartic_moments(s.pos, box, off, nbr, kappa, quartic)
     G = np.empty(n)
     gershgorin_rows(off, nbr, coef, s.rho, G)
     cw = collatz_wielandt_bound(off, nbr, coef, s.rho, lambda x: x, lambda x: x, quartic, ETA)
-    return dict(response=response, G=np.sort(G), cw=cw, fallback=fallback == 1)
+    return dict(G=np.sort(G), cw=cw)
 
 
 def main(argv=None) -> int:
@@ -77,9 +97,7 @@ def main(argv=None) -> int:
         for t in a.t:
             with tempfile.TemporaryDirectory() as d:
                 sim = _advected(n, t, [], ETA, d, dt=STEP)
-                every = operator_rows(sim, 2.0)
-                # A row that kept the Brookshaw weights had no positive response at all.
-                ratio = np.where(every["fallback"], 0.0, 2.0 * every["response"])
+                ratio = response_ratio(sim)
                 q = np.percentile(ratio, [0.0, 0.01, 1.0, 50.0])
                 for floor in FLOORS:
                     r = operator_rows(sim, floor)
