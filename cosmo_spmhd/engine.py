@@ -962,6 +962,10 @@ class Simulation:
         for s, names, kind, describe in checks:
             for name in names:
                 arr = getattr(s, name)
+                # One sum without temporaries: NaN or inf if any value is (or, harmlessly,
+                # if finite values overflow it); only then the row-by-row scan.
+                if np.isfinite(np.sum(arr)):
+                    continue
                 bad = ~np.isfinite(arr.reshape(s.n, -1)).all(axis=1)
                 if bad.any():
                     i = int(np.argmax(bad))

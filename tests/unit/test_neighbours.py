@@ -116,7 +116,8 @@ def test_strain_bound_covers_pairs_drifted_along_the_flow():
         pos = trial
         steps += 1
     # The list outlived what the displacement rule alone allows.
-    assert steps >= 2 and np.any(H + 2.0 * pl.max_displacement(pos, box) > pl.Hb)
+    dmax = pl.max_displacement(pos, box)
+    assert steps >= 2 and np.any(H + pl.moved + dmax > pl.Hb)
     d = pos - pos0  # no wrap in the displacement: unwrap it
     d -= box * np.round(d / box)
     i, j = np.triu_indices(len(pos), 1)
@@ -126,6 +127,48 @@ def test_strain_bound_covers_pairs_drifted_along_the_flow():
     rel = np.linalg.norm(d[i[near]] - d[j[near]], axis=1)
     assert np.all(rel <= pl.strain * r0[near] * (1 + 1e-9))
     assert all(a >= b for a, b in zip(_lists(pl), brute_force_pairs(pos, H, box)))
+
+
+def test_list_kept_by_each_particles_own_displacement_holds_every_pair():
+    """The validity rule H_i + d_i + dmax <= Hb_i: a few fast particles among slow ones,
+    supports spread by a factor 4, moved until the rule fails. While it holds the list has
+    every pair a brute-force search finds, long after the fastest particle alone has used
+    up the skin of the smallest supports (the rule H + 2 dmax <= Hb)."""
+    rng = np.random.default_rng(11)
+    box = np.array([2.0, 2.0, 2.0])
+    n = 800
+    pos = rng.uniform(0, 1, (n, 3)) * box
+    H = 0.12 + 0.36 * rng.uniform(0, 1, n) ** 2
+    skin = 0.2
+    pl = build_pair_list(pos, H, box, skin=skin)
+    step = rng.normal(size=(n, 3)) * 2e-5
+    fast = np.argsort(H)[-10:]  # the fast ones among the widest supports (a halo's are not)
+    step[fast] *= 30.0
+    steps = checked_past_old_rule = 0
+    while True:
+        moved = np.mod(pos + (steps + 1) * step, box)
+        dmax = pl.max_displacement(moved, box)
+        if not pl.valid(H, dmax):
+            break
+        steps += 1
+        if np.any(H + 2.0 * dmax > pl.Hb):
+            checked_past_old_rule += 1
+            assert all(a >= b for a, b in zip(_lists(pl), brute_force_pairs(moved, H, box)))
+    assert checked_past_old_rule >= 3
+
+
+def test_list_is_invalid_once_two_displacements_close_a_gap():
+    """The dmax term of the rule: a wide slow particle and a narrow one each move within
+    their own skin, toward each other, and together close the gap of the wider support.
+    The pair is then missing from the list, and the rule says so."""
+    box = np.full(3, 10.0)
+    pos = np.array([[3.0, 5.0, 5.0], [4.21, 5.0, 5.0]])
+    H = np.array([1.0, 0.5])  # Hb 1.2 and 0.6 at skin 0.2: the pair is outside both
+    pl = build_pair_list(pos, H, box, skin=0.2)
+    assert pl.n_pairs == 0
+    moved = pos + np.array([[0.19, 0.0, 0.0], [-0.09, 0.0, 0.0]])  # each below its skin
+    assert brute_force_pairs(moved, H, box)[0] == {1}
+    assert not pl.valid(H, pl.max_displacement(moved, box))
 
 
 def test_support_rows_are_the_supported_pairs_in_list_order():
