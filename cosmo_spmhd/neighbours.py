@@ -331,8 +331,10 @@ class PairList:
         times it. With H_i >= H_j the pair is safe once Hb_i - d_i - dmax >= H_i, with
         H_j > H_i once the same holds for j, which its own row (on its own rank) checks:
         so H_i <= Hb_i - d_i - dmax for every particle, not the Hb_i - 2 dmax of the
-        fastest one everywhere. On the clustered 2 x 64^3 box at z = 0.5 the list lasts
-        1.26 times as long (the fastest particles are not those of the smallest support).
+        fastest one everywhere. In a clustered box the fastest particles are not those of
+        the smallest supports: on the 2 x 64^3 segments of runs/cosmo/bins_vs_global.py
+        (z 2.48 -> 2.15 and 0.52 -> 0.46) the time bins build 15 and 19 lists instead of
+        21 and 24, the global step 16 and 18 instead of 19 and 21.
         Whichever bound is larger applies."""
         Hb = self.Hb[:self.n_rows]
         own = dmax if self.moved is None or dmax == 0.0 else self.moved
