@@ -41,8 +41,13 @@ class ActiveSet:
     rows + partners, rows first; ``vel`` and ``u`` are the predicted values) and the pair
     list cut to the rows (``pairs``)."""
 
-    def __init__(self, store: ParticleStore, pairs: PairList, rows: np.ndarray, names=None):
+    def __init__(self, store: ParticleStore, pairs: PairList, rows: np.ndarray, names=None,
+                 neighbours=None):
+        """``neighbours``: the fields a pass or a per-particle update reads at a partner
+        (default every field); the others are copied for the rows alone, as the global
+        step's passes see them for the owned rows alone under MPI (``PassView``)."""
         self.rows = rows
+        self._rows_only = set(_ROWS_ONLY)
         # Every particle a row (rows ascending, so the identity): gather_rows would return
         # the list itself, so the set is the store, read and written in place (no copy, and
         # nothing to scatter); vel and u still read the predicted values.
@@ -60,7 +65,9 @@ class ActiveSet:
         self.pairs = RowList(offsets, nbr)
         arrays = {}
         for name in (store.arrays if names is None else names):
-            if name in _ROWS_ONLY:
+            if neighbours is not None and name not in neighbours:
+                self._rows_only.add(name)
+            if name in self._rows_only:
                 arrays[name] = store.arrays[name][rows]
             elif name in ("vel", "u") and f"{name}_pred" in store.arrays:
                 arrays[name] = store.arrays[f"{name}_pred"][self.members]
@@ -82,7 +89,7 @@ class ActiveSet:
         """Names of the fields a pass writes for the rows and a neighbour may read (every
         field but the kept ones and those with rows alone), sorted: what the time bins send
         to the ranks holding the rows as ghosts between two passes."""
-        return sorted(k for k in self.store.arrays if k not in _KEPT and k not in _ROWS_ONLY)
+        return sorted(k for k in self.store.arrays if k not in _KEPT and k not in self._rows_only)
 
     def support_rows(self, gamma: float, box: np.ndarray):
         return self.pairs.in_support(self.store.pos, gamma * self.store.h, box)

@@ -259,17 +259,37 @@ def _start_gas(sim, new_top: bool, longest) -> None:
     _kick(sim, s, starting, fh, fg)
 
 
-def _extended(sim, names=None) -> ParticleStore:
+def _extended(sim, names=None, neighbours=None) -> ParticleStore:
     """The gas store followed by its ghosts (refreshed now) for the fields ``names`` (every
     field by default): what an ActiveSet gathers its members from, the pair list indexing
-    owned particles and ghosts alike. On one rank it is the store itself."""
+    owned particles and ghosts alike. ``neighbours``: the fields read at partners (default
+    all of ``names``); the others keep the owned particles alone, which is all an ActiveSet
+    copies of them. On one rank it is the store itself."""
     s, d = sim.store, sim.domain
     if sim.comm.size == 1:
         return s
     names = tuple(sorted(s.arrays if names is None else names))
-    d.refresh(s, names)
+    ext = names if neighbours is None else tuple(k for k in names if k in neighbours)
+    d.refresh(s, ext)
     return ParticleStore(n=s.n + d.n_ghost, specs=dict(s.specs),
-                         arrays={k: d.extend(k, s.arrays[k]) for k in names})
+                         arrays={k: d.extend(k, s.arrays[k]) if k in ext else s.arrays[k]
+                                 for k in names})
+
+
+def _neighbour_fields(sim) -> frozenset:
+    """The gas fields a pass of the step reads at a partner (the modules' declared ghost
+    fields), and those the per-member updates before the passes read or write (equation of
+    state, B, c_h and psi from the predicted state; the bins of ``_share_rows``). Only these
+    are gathered for every member of an ActiveSet; the rest for its rows (docs/time_bins.md
+    section 6)."""
+    hydro, mhd = sim.hydro, sim.mhd
+    declared = set(hydro.ghost_fields) | set(mhd.ghost_fields) | \
+        set(mhd.resistivity_ghost_fields)
+    for name in ("gradient_ghost_fields", "force_ghost_fields"):
+        declared |= set(getattr(hydro, name, ()))
+    per_member = {"pos", "h", "mass", "rho", "u", "vel", "P", "c_s", "B", "c_h", "psi",
+                  "ti_end", "time_bin"} | {dst for _, dst in PREDICTED}
+    return frozenset(declared | per_member)
 
 
 def _wake_everywhere(sim, act: ActiveSet, support, owned: np.ndarray) -> np.ndarray:
@@ -356,7 +376,8 @@ def _active_density(sim, dmax: float) -> ActiveSet:
     for _ in range(4):
         s = sim.store
         rows = _ending(sim)
-        act = ActiveSet(_extended(sim), sim.pairs, rows)
+        near = _neighbour_fields(sim)
+        act = ActiveSet(_extended(sim, neighbours=near), sim.pairs, rows, neighbours=near)
         limit = sim.pairs.support_limit(dmax)[rows]
         n_over = sim.comm.sum(sim.hydro.density(act.store, sim.box, act.pairs, limit))
         act.scatter(s, ("h", "rho", "omega", "n_ngb"))
