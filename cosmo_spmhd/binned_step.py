@@ -373,10 +373,10 @@ def _wake(sim, idx: np.ndarray, new: np.ndarray) -> None:
 def _active_density(sim, dmax: float) -> ActiveSet:
     """The density pass over the active rows; if some h outgrew the pair list it is rebuilt
     and the pass redone, as ``Simulation.density_pass`` does for the whole store."""
+    near = _neighbour_fields(sim)
     for _ in range(4):
         s = sim.store
         rows = _ending(sim)
-        near = _neighbour_fields(sim)
         act = ActiveSet(_extended(sim, neighbours=near), sim.pairs, rows, neighbours=near)
         limit = sim.pairs.support_limit(dmax)[rows]
         n_over = sim.comm.sum(sim.hydro.density(act.store, sim.box, act.pairs, limit))
